@@ -1,0 +1,240 @@
+//! A Horde: many tasks learned off policy from one behaviour stream.
+//!
+//! Ch. 3 learns a primary task and every discovered auxiliary task from the
+//! same experience, ch. 4 a secondary task beside the primary one, ch. 5 a
+//! new task while exploring by advice. All are this loop: the behaviour picks
+//! an action, the world steps once, the features of `s` and `s'` are computed
+//! once, and every member ("demon", after Sutton et al.'s Horde) scores the
+//! transition under its own task and updates its own value function.
+
+use crate::env::{EpisodeStatus, Events, Transition};
+use crate::error::{Result, RlError};
+use crate::features::ActiveFeatures;
+use crate::learner::{Experience, Learner, QLambda, QLambdaParams};
+use crate::task::Task;
+use crate::value::LinearQ;
+use serde::{Deserialize, Serialize};
+
+/// One task with its value function and learner.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Demon<T> {
+    /// The task scored by this demon.
+    pub task: T,
+    /// Its action values.
+    pub q: LinearQ,
+    /// Its learner (hyperparameters and traces).
+    pub learner: QLambda,
+    /// TD error of the last update.
+    pub last_td_error: f64,
+    /// Sum of |TD error| over all updates (for ch. 3's priority by mean |delta|).
+    pub abs_td_error_sum: f64,
+    /// Number of updates applied.
+    pub updates: u64,
+}
+
+impl<T> Demon<T> {
+    /// Mean |TD error| over all updates so far (0 before the first).
+    pub fn mean_abs_td_error(&self) -> f64 {
+        if self.updates == 0 {
+            0.0
+        } else {
+            self.abs_td_error_sum / self.updates as f64
+        }
+    }
+}
+
+/// The per-step input of [`Horde::observe`]: one behaviour transition.
+#[derive(Debug, Clone, Copy)]
+pub struct BehaviourStep<'a, S> {
+    /// The state the action was taken in.
+    pub state: &'a S,
+    /// Its active features.
+    pub x: &'a ActiveFeatures,
+    /// The behaviour's action.
+    pub action: usize,
+    /// The state reached.
+    pub next_state: &'a S,
+    /// Its active features.
+    pub x_next: &'a ActiveFeatures,
+    /// Events of the step.
+    pub events: Events,
+    /// The behaviour episode's status after the step.
+    ///
+    /// Pass `Truncated` when the episode ends for a reason that does not make
+    /// `s'` terminal for every task (a time limit, or the primary task
+    /// reaching its goal), `Terminated` only when the world itself ended.
+    pub status: EpisodeStatus,
+}
+
+/// Many tasks, each with its own [`LinearQ`] and [`QLambda`], updated from one
+/// behaviour stream.
+///
+/// A task whose goal `s'` is terminal for that task (no bootstrap, traces
+/// cleared) while the behaviour episode goes on.
+///
+/// ```
+/// use rl_core::env::{Environment, EpisodeStatus};
+/// use rl_core::features::{FeatureMap, Tabular};
+/// use rl_core::horde::{BehaviourStep, Horde};
+/// use rl_core::learner::QLambdaParams;
+/// use rl_core::seed::Seed;
+/// use rl_core::task::{GoalRewards, GoalTask};
+/// use rl_core::toy::Corridor;
+///
+/// let mut env = Corridor::new(6)?;
+/// let features = Tabular::new(6)?;
+/// let params = QLambdaParams::new(0.3, 0.9, 0.9)?;
+/// let goal = |g: usize| GoalTask::new(move |s: &usize| *s == g, GoalRewards::NAVIGATION);
+/// let mut horde = Horde::new(2, 6)?;
+/// let left = horde.add(goal(0), params)?;
+/// let right = horde.add(goal(5), params)?;
+///
+/// let mut rng = Seed::root(3).rng();
+/// let mut s = env.reset(&mut rng);
+/// let (mut x, mut x2) = (features.features(&s)?, features.features(&s)?);
+/// for t in 0..2000 {
+///     let a = t % 2 * (t / 7 % 2) + (1 - t % 2) * (t / 3 % 2); // an arbitrary behaviour
+///     let step = env.step(a, &mut rng)?;
+///     features.write(&s, &mut x)?;
+///     features.write(&step.state, &mut x2)?;
+///     horde.observe(&BehaviourStep {
+///         state: &s, x: &x, action: a, next_state: &step.state, x_next: &x2,
+///         events: step.events, status: EpisodeStatus::Running,
+///     })?;
+///     s = step.state;
+/// }
+/// // Both tasks were learned from the same stream: each prefers its own way.
+/// let mid = features.features(&3)?;
+/// let ql = horde.demon(left)?.q.q_values(&mid)?;
+/// let qr = horde.demon(right)?.q.q_values(&mid)?;
+/// assert!(ql[Corridor::LEFT] > ql[Corridor::RIGHT]);
+/// assert!(qr[Corridor::RIGHT] > qr[Corridor::LEFT]);
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Horde<T> {
+    num_actions: usize,
+    dim: usize,
+    demons: Vec<Demon<T>>,
+}
+
+impl<T> Horde<T> {
+    /// An empty Horde over `num_actions` actions and `dim` features.
+    pub fn new(num_actions: usize, dim: usize) -> Result<Self> {
+        LinearQ::zeros(num_actions, dim)?; // validates the shape once
+        Ok(Horde {
+            num_actions,
+            dim,
+            demons: Vec::new(),
+        })
+    }
+
+    /// Adds a task with zero-initialised weights; returns its index.
+    pub fn add(&mut self, task: T, params: QLambdaParams) -> Result<usize> {
+        let q = LinearQ::zeros(self.num_actions, self.dim)?;
+        self.add_with_values(task, q, params)
+    }
+
+    /// Adds a task with given initial values (a prior); returns its index.
+    pub fn add_with_values(&mut self, task: T, q: LinearQ, params: QLambdaParams) -> Result<usize> {
+        if q.num_actions() != self.num_actions || q.dim() != self.dim {
+            return Err(crate::DimensionError {
+                what: "demon weights (num_actions * dim)",
+                expected: self.num_actions * self.dim,
+                actual: q.weights().len(),
+            }
+            .into());
+        }
+        let learner = QLambda::new(params, &q);
+        self.demons.push(Demon {
+            task,
+            q,
+            learner,
+            last_td_error: 0.0,
+            abs_td_error_sum: 0.0,
+            updates: 0,
+        });
+        Ok(self.demons.len() - 1)
+    }
+
+    /// Number of tasks.
+    pub fn len(&self) -> usize {
+        self.demons.len()
+    }
+
+    /// `true` when the Horde has no task.
+    pub fn is_empty(&self) -> bool {
+        self.demons.is_empty()
+    }
+
+    /// Number of actions.
+    pub fn num_actions(&self) -> usize {
+        self.num_actions
+    }
+
+    /// Feature dimension.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// The demon at `index`.
+    pub fn demon(&self, index: usize) -> Result<&Demon<T>> {
+        self.demons.get(index).ok_or(RlError::InvalidTask {
+            index,
+            len: self.demons.len(),
+        })
+    }
+
+    /// All demons, in the order they were added.
+    pub fn demons(&self) -> &[Demon<T>] {
+        &self.demons
+    }
+
+    /// Forgets every demon's traces (an abandoned episode).
+    pub fn reset_episode(&mut self) {
+        for d in &mut self.demons {
+            d.learner.reset_episode();
+        }
+    }
+
+    /// Scores one behaviour transition under every task and updates each
+    /// task's values off policy. The TD errors are then in each demon's
+    /// `last_td_error`.
+    ///
+    /// All inputs are checked before any demon is updated, so an error
+    /// leaves the Horde unchanged, except for a reward or TD error that
+    /// turns out non-finite in one demon, which stops the loop there.
+    pub fn observe<S>(&mut self, step: &BehaviourStep<'_, S>) -> Result<()>
+    where
+        T: Task<S>,
+    {
+        step.x.expect_dim(self.dim)?;
+        step.x_next.expect_dim(self.dim)?;
+        crate::env::check_action(step.action, self.num_actions)?;
+        let transition = Transition {
+            state: step.state,
+            action: step.action,
+            next_state: step.next_state,
+            events: step.events,
+        };
+        for d in &mut self.demons {
+            let status = if d.task.is_goal(step.next_state) {
+                EpisodeStatus::Terminated
+            } else {
+                step.status
+            };
+            let exp = Experience {
+                x: step.x,
+                action: step.action,
+                reward: d.task.reward(&transition),
+                x_next: step.x_next,
+                status,
+            };
+            let delta = d.learner.update(&mut d.q, &exp)?;
+            d.last_td_error = delta;
+            d.abs_td_error_sum += delta.abs();
+            d.updates += 1;
+        }
+        Ok(())
+    }
+}

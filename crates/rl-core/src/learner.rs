@@ -1,0 +1,338 @@
+//! Temporal-difference control: Q-learning (eq. 2.4) and Q(lambda) with
+//! replacing traces (eq. 2.5-2.8).
+//!
+//! Learners own their hyperparameters (gamma, lambda) and their traces; the
+//! value function is passed in, so one learner type serves tabular and
+//! linear models alike and a model can be swapped or shared for evaluation.
+//! Every update returns its TD error delta, which ch. 4 needs per transition.
+
+use crate::env::EpisodeStatus;
+use crate::error::{Result, RlError};
+use crate::features::ActiveFeatures;
+use crate::params::{Discount, StepSize, TraceDecay, TraceThreshold};
+use crate::traces::SparseTraces;
+use crate::value::LinearQ;
+use serde::{Deserialize, Serialize};
+
+/// One transition as a learner sees it: features of `s`, the action, the
+/// task's reward, features of `s'`, and the task's view of the episode.
+///
+/// `status` is the status *for this task*: `Terminated` when `s'` is a goal
+/// of the task or terminal in the environment (no bootstrap), `Truncated`
+/// when the episode was cut but `s'` still has a value (bootstrap, then clear
+/// traces), `Running` otherwise.
+#[derive(Debug, Clone, Copy)]
+pub struct Experience<'a> {
+    /// Active features of the state the action was taken in.
+    pub x: &'a ActiveFeatures,
+    /// The action taken.
+    pub action: usize,
+    /// The task's reward.
+    pub reward: f64,
+    /// Active features of the next state.
+    pub x_next: &'a ActiveFeatures,
+    /// The episode's status for this task after the step.
+    pub status: EpisodeStatus,
+}
+
+/// A temporal-difference control learner over a [`LinearQ`].
+pub trait Learner {
+    /// Applies one update and returns its TD error.
+    ///
+    /// Errors (mismatched dimensions, an invalid action, a non-finite reward
+    /// or TD error) leave the weights untouched.
+    fn update(&mut self, q: &mut LinearQ, e: &Experience<'_>) -> Result<f64>;
+
+    /// Forgets per-episode state (traces). Learners already do this on a
+    /// transition whose status is done; call it when an episode is abandoned.
+    fn reset_episode(&mut self);
+}
+
+fn check(q: &LinearQ, e: &Experience<'_>) -> Result<()> {
+    q.check_features(e.x)?;
+    q.check_features(e.x_next)?;
+    q.check_action(e.action)?;
+    if !e.reward.is_finite() {
+        return Err(RlError::NonFinite {
+            what: "reward",
+            value: e.reward,
+        });
+    }
+    Ok(())
+}
+
+fn finite_td(delta: f64) -> Result<f64> {
+    if delta.is_finite() {
+        Ok(delta)
+    } else {
+        Err(RlError::NonFinite {
+            what: "TD error (diverged weights?)",
+            value: delta,
+        })
+    }
+}
+
+/// One-step Q-learning (eq. 2.4), applied to every active feature of `s`:
+/// `w[a][i] += alpha (r + gamma max_a' Q(s', a') - Q(s, a))`.
+///
+/// With tabular features this is exactly eq. 2.4. It is also the update the
+/// replay strategies of ch. 4 apply to stored transitions (Alg. 5).
+///
+/// ```
+/// use rl_core::env::EpisodeStatus;
+/// use rl_core::features::ActiveFeatures;
+/// use rl_core::learner::{Experience, Learner, QLearning};
+/// use rl_core::value::LinearQ;
+///
+/// let mut q = LinearQ::zeros(2, 3)?;
+/// let mut learner = QLearning::new(0.5, 0.9)?;
+/// let x = ActiveFeatures::from_indices(3, [0])?;
+/// let x2 = ActiveFeatures::from_indices(3, [1])?;
+/// let exp = Experience { x: &x, action: 1, reward: 10.0, x_next: &x2, status: EpisodeStatus::Terminated };
+/// let delta = learner.update(&mut q, &exp)?;
+/// assert_eq!(delta, 10.0);
+/// assert_eq!(q.q(&x, 1)?, 5.0);
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct QLearning {
+    alpha: StepSize,
+    gamma: Discount,
+}
+
+impl QLearning {
+    /// Q-learning with step size `alpha` in (0, 1] and discount `gamma` in [0, 1].
+    pub fn new(alpha: f64, gamma: f64) -> Result<Self> {
+        Ok(QLearning {
+            alpha: StepSize::new(alpha)?,
+            gamma: Discount::new(gamma)?,
+        })
+    }
+
+    /// The step size.
+    pub fn alpha(&self) -> StepSize {
+        self.alpha
+    }
+
+    /// The discount.
+    pub fn gamma(&self) -> Discount {
+        self.gamma
+    }
+
+    /// The TD error of `e` under `q`, without updating.
+    pub fn td_error(&self, q: &LinearQ, e: &Experience<'_>) -> Result<f64> {
+        check(q, e)?;
+        let target = if e.status.bootstraps() {
+            e.reward + self.gamma.get() * q.max_q_unchecked(e.x_next)
+        } else {
+            e.reward
+        };
+        finite_td(target - q.q_unchecked(e.x, e.action))
+    }
+
+    /// Like [`Learner::update`], with the step size scaled by `weight`
+    /// (an importance-sampling weight of prioritized replay, in (0, 1]).
+    pub fn update_weighted(&self, q: &mut LinearQ, e: &Experience<'_>, weight: f64) -> Result<f64> {
+        let delta = self.td_error(q, e)?;
+        if !(weight.is_finite() && weight >= 0.0) {
+            return Err(RlError::NonFinite {
+                what: "update weight",
+                value: weight,
+            });
+        }
+        let step = self.alpha.get() * weight * delta;
+        let dim = q.dim();
+        let w = q.weights_mut();
+        for &i in e.x.indices() {
+            w[e.action * dim + i as usize] += step;
+        }
+        Ok(delta)
+    }
+}
+
+impl Learner for QLearning {
+    fn update(&mut self, q: &mut LinearQ, e: &Experience<'_>) -> Result<f64> {
+        self.update_weighted(q, e, 1.0)
+    }
+
+    fn reset_episode(&mut self) {}
+}
+
+/// Hyperparameters of [`QLambda`], checked at construction.
+///
+/// ```
+/// use rl_core::learner::QLambdaParams;
+/// let p = QLambdaParams::new(0.3, 0.9, 0.9)?.watkins(true);
+/// assert!(p.is_watkins());
+/// assert!(QLambdaParams::new(0.3, 0.9, 1.5).is_err());
+/// # Ok::<(), rl_core::ParamError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct QLambdaParams {
+    alpha: StepSize,
+    gamma: Discount,
+    lambda: TraceDecay,
+    watkins: bool,
+    trace_threshold: TraceThreshold,
+}
+
+impl QLambdaParams {
+    /// Default magnitude below which a trace entry is dropped. With
+    /// gamma lambda = 0.81 (the thesis's 0.9 x 0.9) an entry survives 44
+    /// steps; what is dropped would contribute under 1e-4 of a full update.
+    pub const DEFAULT_TRACE_THRESHOLD: f64 = 1e-4;
+
+    /// Step size `alpha` in (0, 1], discount `gamma` and trace decay `lambda`
+    /// in [0, 1]; no Watkins cut; the default trace threshold.
+    pub fn new(alpha: f64, gamma: f64, lambda: f64) -> Result<Self, crate::ParamError> {
+        Ok(QLambdaParams {
+            alpha: StepSize::new(alpha)?,
+            gamma: Discount::new(gamma)?,
+            lambda: TraceDecay::new(lambda)?,
+            watkins: false,
+            trace_threshold: TraceThreshold::new(Self::DEFAULT_TRACE_THRESHOLD)?,
+        })
+    }
+
+    /// Enables or disables Watkins's cut: clear all traces when the action
+    /// taken is not greedy for this task (ties count as greedy). The thesis
+    /// does not say which it used (DESIGN.md open point 4).
+    pub fn watkins(mut self, on: bool) -> Self {
+        self.watkins = on;
+        self
+    }
+
+    /// Sets the magnitude below which trace entries are dropped, in [0, 1).
+    pub fn trace_threshold(mut self, threshold: f64) -> Result<Self, crate::ParamError> {
+        self.trace_threshold = TraceThreshold::new(threshold)?;
+        Ok(self)
+    }
+
+    /// The step size.
+    pub fn alpha(&self) -> StepSize {
+        self.alpha
+    }
+
+    /// The discount.
+    pub fn gamma(&self) -> Discount {
+        self.gamma
+    }
+
+    /// The trace decay.
+    pub fn lambda(&self) -> TraceDecay {
+        self.lambda
+    }
+
+    /// Whether Watkins's cut is on.
+    pub fn is_watkins(&self) -> bool {
+        self.watkins
+    }
+}
+
+/// Q(lambda) with linear function approximation and replacing traces
+/// (eq. 2.5-2.8), optionally with Watkins's cut.
+///
+/// One update, for transition `(s, a, r, s')` under model `w`:
+/// 1. Watkins only: if `a` is not greedy in `s`, clear the traces (this is
+///    Watkins's "cut when an exploratory action is taken", applied when the
+///    action is known, before its own trace is set);
+/// 2. `delta = r - Q(s, a)` (eq. 2.5);
+/// 3. replacing traces: `e[a][i] = 1` for the active features `i` of `s`;
+/// 4. `delta += gamma max_a' Q(s', a')` unless `s'` is terminal for the task
+///    (eq. 2.6);
+/// 5. `w += alpha delta e` (eq. 2.7);
+/// 6. `e *= gamma lambda` (eq. 2.8), or clear `e` if the episode ended.
+///
+/// ```
+/// use rl_core::env::EpisodeStatus;
+/// use rl_core::features::ActiveFeatures;
+/// use rl_core::learner::{Experience, Learner, QLambda, QLambdaParams};
+/// use rl_core::value::LinearQ;
+///
+/// let mut q = LinearQ::zeros(2, 4)?;
+/// let mut learner = QLambda::new(QLambdaParams::new(0.5, 1.0, 1.0)?, &q);
+/// let x: Vec<_> = (0..4).map(|i| ActiveFeatures::from_indices(4, [i])).collect::<Result<_, _>>()?;
+/// // Two steps, the second reaching a terminal reward of 1: the trace
+/// // carries the reward back to the first state in the same update.
+/// for (t, (r, status)) in [(0.0, EpisodeStatus::Running), (1.0, EpisodeStatus::Terminated)].into_iter().enumerate() {
+///     let exp = Experience { x: &x[t], action: 1, reward: r, x_next: &x[t + 1], status };
+///     learner.update(&mut q, &exp)?;
+/// }
+/// assert_eq!(q.q(&x[0], 1)?, 0.5);
+/// assert_eq!(q.q(&x[1], 1)?, 0.5);
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct QLambda {
+    params: QLambdaParams,
+    traces: SparseTraces,
+}
+
+impl QLambda {
+    /// A learner for models shaped like `q`, with empty traces.
+    pub fn new(params: QLambdaParams, q: &LinearQ) -> Self {
+        QLambda {
+            params,
+            traces: SparseTraces::new(q.weights().len()),
+        }
+    }
+
+    /// The hyperparameters.
+    pub fn params(&self) -> &QLambdaParams {
+        &self.params
+    }
+
+    /// The current eligibility traces.
+    pub fn traces(&self) -> &SparseTraces {
+        &self.traces
+    }
+}
+
+impl Learner for QLambda {
+    fn update(&mut self, q: &mut LinearQ, e: &Experience<'_>) -> Result<f64> {
+        check(q, e)?;
+        if self.traces.capacity() != q.weights().len() {
+            return Err(crate::DimensionError {
+                what: "trace length (model shape changed?)",
+                expected: self.traces.capacity(),
+                actual: q.weights().len(),
+            }
+            .into());
+        }
+        let p = self.params;
+        // Compute delta before touching anything, so an error leaves the
+        // model and the traces as they were.
+        let q_sa = q.q_unchecked(e.x, e.action);
+        let mut delta = e.reward - q_sa;
+        if e.status.bootstraps() {
+            delta += p.gamma.get() * q.max_q_unchecked(e.x_next);
+        }
+        let delta = finite_td(delta)?;
+
+        if p.watkins && !q.is_greedy_unchecked(e.x, e.action) {
+            self.traces.clear();
+        }
+        let dim = q.dim();
+        for &i in e.x.indices() {
+            self.traces.replace(e.action * dim + i as usize)?;
+        }
+        let step = p.alpha.get() * delta;
+        let w = q.weights_mut();
+        for (idx, trace) in self.traces.iter() {
+            w[idx] += step * trace;
+        }
+        if e.status.is_done() {
+            self.traces.clear();
+        } else {
+            self.traces.decay(
+                p.gamma.get() * p.lambda.get(),
+                p.trace_threshold.get(),
+            );
+        }
+        Ok(delta)
+    }
+
+    fn reset_episode(&mut self) {
+        self.traces.clear();
+    }
+}

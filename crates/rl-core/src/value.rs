@@ -1,0 +1,195 @@
+//! Linear action values over sparse binary features (thesis eq. 2.9).
+
+use crate::error::{DimensionError, ParamError, Result, RlError};
+use crate::features::ActiveFeatures;
+use serde::{Deserialize, Serialize};
+
+/// `Q(s, a) = sum of w[a][i] over the active features i of s` (eq. 2.9).
+///
+/// One weight vector per action over the state features, stored action-major
+/// in one flat slice (`w[a * dim + i]`), which is what ch. 5's cosine
+/// similarity and SOM consume. With [`Tabular`](crate::features::Tabular)
+/// features this is exactly a Q-table.
+///
+/// ```
+/// use rl_core::features::ActiveFeatures;
+/// use rl_core::value::LinearQ;
+///
+/// let q = LinearQ::from_weights(2, 3, vec![1.0, 2.0, 3.0, 10.0, 20.0, 30.0])?;
+/// let x = ActiveFeatures::from_indices(3, [0, 2])?;
+/// assert_eq!(q.q(&x, 0)?, 4.0);
+/// assert_eq!(q.q(&x, 1)?, 40.0);
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawLinearQ")]
+pub struct LinearQ {
+    num_actions: usize,
+    dim: usize,
+    weights: Vec<f64>,
+}
+
+#[derive(Deserialize)]
+struct RawLinearQ {
+    num_actions: usize,
+    dim: usize,
+    weights: Vec<f64>,
+}
+
+impl TryFrom<RawLinearQ> for LinearQ {
+    type Error = RlError;
+    fn try_from(r: RawLinearQ) -> Result<Self> {
+        LinearQ::from_weights(r.num_actions, r.dim, r.weights)
+    }
+}
+
+impl LinearQ {
+    /// All-zero weights for `num_actions >= 1` actions over `dim >= 1` features.
+    pub fn zeros(num_actions: usize, dim: usize) -> Result<Self> {
+        Self::check_shape(num_actions, dim)?;
+        Ok(LinearQ {
+            num_actions,
+            dim,
+            weights: vec![0.0; num_actions * dim],
+        })
+    }
+
+    /// A model from stored weights (`num_actions * dim` finite values,
+    /// action-major).
+    pub fn from_weights(num_actions: usize, dim: usize, weights: Vec<f64>) -> Result<Self> {
+        Self::check_shape(num_actions, dim)?;
+        if weights.len() != num_actions * dim {
+            return Err(DimensionError {
+                what: "weights (num_actions * dim)",
+                expected: num_actions * dim,
+                actual: weights.len(),
+            }
+            .into());
+        }
+        if let Some(&w) = weights.iter().find(|w| !w.is_finite()) {
+            return Err(RlError::NonFinite {
+                what: "weight",
+                value: w,
+            });
+        }
+        Ok(LinearQ {
+            num_actions,
+            dim,
+            weights,
+        })
+    }
+
+    fn check_shape(num_actions: usize, dim: usize) -> Result<()> {
+        crate::params::nonzero("num_actions", num_actions)?;
+        crate::params::nonzero("feature dimension", dim)?;
+        if num_actions.checked_mul(dim).is_none_or(|n| n > u32::MAX as usize) {
+            return Err(ParamError::OutOfRange {
+                name: "num_actions * dim",
+                range: "[1, 2^32)",
+                value: num_actions as f64 * dim as f64,
+            }
+            .into());
+        }
+        Ok(())
+    }
+
+    /// Number of actions.
+    #[inline]
+    pub fn num_actions(&self) -> usize {
+        self.num_actions
+    }
+
+    /// Dimension of the state features.
+    #[inline]
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// All weights, action-major: `w[a * dim + i]`.
+    #[inline]
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+
+    /// Mutable access to all weights, for algorithms that set them directly.
+    #[inline]
+    pub fn weights_mut(&mut self) -> &mut [f64] {
+        &mut self.weights
+    }
+
+    /// The weights of one action.
+    pub fn action_weights(&self, action: usize) -> Result<&[f64]> {
+        self.check_action(action)?;
+        Ok(&self.weights[action * self.dim..(action + 1) * self.dim])
+    }
+
+    /// Checks that `x` indexes this model's feature space.
+    #[inline]
+    pub fn check_features(&self, x: &ActiveFeatures) -> Result<(), DimensionError> {
+        x.expect_dim(self.dim)
+    }
+
+    #[inline]
+    pub(crate) fn check_action(&self, action: usize) -> Result<()> {
+        crate::env::check_action(action, self.num_actions)
+    }
+
+    /// `Q(s, a)` for the active features `x` of `s`.
+    pub fn q(&self, x: &ActiveFeatures, action: usize) -> Result<f64> {
+        self.check_features(x)?;
+        self.check_action(action)?;
+        Ok(self.q_unchecked(x, action))
+    }
+
+    /// Writes `Q(s, a)` for every action into `out` (length `num_actions`).
+    pub fn q_values_into(&self, x: &ActiveFeatures, out: &mut [f64]) -> Result<()> {
+        self.check_features(x)?;
+        if out.len() != self.num_actions {
+            return Err(DimensionError {
+                what: "q-value buffer",
+                expected: self.num_actions,
+                actual: out.len(),
+            }
+            .into());
+        }
+        for (a, q) in out.iter_mut().enumerate() {
+            *q = self.q_unchecked(x, a);
+        }
+        Ok(())
+    }
+
+    /// `Q(s, a)` for every action in a new vector.
+    pub fn q_values(&self, x: &ActiveFeatures) -> Result<Vec<f64>> {
+        let mut out = vec![0.0; self.num_actions];
+        self.q_values_into(x, &mut out)?;
+        Ok(out)
+    }
+
+    /// `max_a Q(s, a)`.
+    pub fn max_q(&self, x: &ActiveFeatures) -> Result<f64> {
+        self.check_features(x)?;
+        Ok(self.max_q_unchecked(x))
+    }
+
+    // The unchecked forms assume `x.dim() == self.dim` and
+    // `action < num_actions`; `ActiveFeatures` guarantees its indices are
+    // below its dim, so indexing stays in bounds.
+    #[inline]
+    pub(crate) fn q_unchecked(&self, x: &ActiveFeatures, action: usize) -> f64 {
+        let w = &self.weights[action * self.dim..(action + 1) * self.dim];
+        x.indices().iter().map(|&i| w[i as usize]).sum()
+    }
+
+    #[inline]
+    pub(crate) fn max_q_unchecked(&self, x: &ActiveFeatures) -> f64 {
+        (0..self.num_actions)
+            .map(|a| self.q_unchecked(x, a))
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// `true` when `action` attains `max_a Q(s, a)` (ties count as greedy).
+    #[inline]
+    pub(crate) fn is_greedy_unchecked(&self, x: &ActiveFeatures, action: usize) -> bool {
+        self.q_unchecked(x, action) >= self.max_q_unchecked(x)
+    }
+}
