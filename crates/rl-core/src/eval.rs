@@ -96,9 +96,11 @@ where
 /// use rl_core::value::LinearQ;
 ///
 /// // A hand-made policy for "reach cell 4 of 5": always move right.
-/// let mut weights = vec![0.0; 10];
-/// weights[5..].fill(1.0);
-/// let q = LinearQ::from_weights(2, 5, weights)?;
+/// let mut q = LinearQ::zeros(2, 5)?;
+/// for cell in 0..5 {
+///     let i = q.index(cell, Corridor::RIGHT);
+///     q.weights_mut()[i] = 1.0;
+/// }
 /// let task = GoalTask::new(|s: &usize| *s == 4, GoalRewards { goal: 1.0, bump: 1.0, step: 0.0 });
 /// let mut env = Corridor::new(5)?;
 /// let g = average_return(&mut env, &task, &Tabular::new(5)?, &q, EvalParams::new(20, 10)?, &mut Seed::root(0).rng())?;
@@ -162,12 +164,11 @@ pub fn ge(returns: &[f64]) -> Option<f64> {
     }
 }
 
-/// Greedy steps from `start` (the state `env` is in, typically just reset)
-/// until `task`'s goal is reached, or `None` if it is not reached within `max_steps` (Fig. 3.6's
+/// Greedy steps from the state `env` is in (typically just reset) until
+/// `task`'s goal is reached, or `None` if it is not reached within `max_steps` (Fig. 3.6's
 /// "initial steps to goal").
 pub fn steps_to_goal<E, T, F, R>(
     env: &mut E,
-    start: E::State,
     task: &T,
     features: &F,
     q: &LinearQ,
@@ -182,7 +183,7 @@ where
 {
     let mut x = ActiveFeatures::new(features.dim());
     let mut qv = vec![0.0; q.num_actions()];
-    let mut s = start;
+    let mut s = env.state().clone();
     for t in 0..max_steps {
         if task.is_goal(&s) {
             return Ok(Some(t));

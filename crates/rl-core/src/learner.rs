@@ -48,6 +48,34 @@ pub trait Learner {
     fn reset_episode(&mut self);
 }
 
+/// How the step size alpha is applied when several features are active.
+///
+/// Eq. 2.7 (`w += alpha delta e`) moves every active weight by
+/// `alpha delta`, so `Q(s, a)` moves by `k alpha delta` for `k` active
+/// features: with the thesis's 4 active features and alpha = 0.3 a single
+/// update overshoots the target (`1.2 delta`), which can diverge. The thesis
+/// does not say whether it scaled alpha; both are offered.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StepScaling {
+    /// Eq. 2.7 as written: each active weight moves by `alpha delta`.
+    /// Exactly the tabular rule when one feature is active.
+    #[default]
+    PerFeature,
+    /// Each active weight moves by `alpha delta / k`, so `Q(s, a)` moves by
+    /// `alpha delta` whatever the number `k` of active features.
+    ByActiveCount,
+}
+
+impl StepScaling {
+    #[inline]
+    fn step(self, alpha: f64, active: usize) -> f64 {
+        match self {
+            StepScaling::PerFeature => alpha,
+            StepScaling::ByActiveCount => alpha / active.max(1) as f64,
+        }
+    }
+}
+
 fn check(q: &LinearQ, e: &Experience<'_>) -> Result<()> {
     q.check_features(e.x)?;
     q.check_features(e.x_next)?;
@@ -98,6 +126,8 @@ fn finite_td(delta: f64) -> Result<f64> {
 pub struct QLearning {
     alpha: StepSize,
     gamma: Discount,
+    #[serde(default)]
+    step_scaling: StepScaling,
 }
 
 impl QLearning {
@@ -106,7 +136,15 @@ impl QLearning {
         Ok(QLearning {
             alpha: StepSize::new(alpha)?,
             gamma: Discount::new(gamma)?,
+            step_scaling: StepScaling::PerFeature,
         })
+    }
+
+    /// Chooses how alpha is applied to the active features (see
+    /// [`StepScaling`]).
+    pub fn step_scaling(mut self, scaling: StepScaling) -> Self {
+        self.step_scaling = scaling;
+        self
     }
 
     /// The step size.
@@ -140,11 +178,11 @@ impl QLearning {
                 value: weight,
             });
         }
-        let step = self.alpha.get() * weight * delta;
-        let dim = q.dim();
+        let step = self.step_scaling.step(self.alpha.get(), e.x.len()) * weight * delta;
+        let n = q.num_actions();
         let w = q.weights_mut();
         for &i in e.x.indices() {
-            w[e.action * dim + i as usize] += step;
+            w[i as usize * n + e.action] += step;
         }
         Ok(delta)
     }
@@ -174,6 +212,8 @@ pub struct QLambdaParams {
     lambda: TraceDecay,
     watkins: bool,
     trace_threshold: TraceThreshold,
+    #[serde(default)]
+    step_scaling: StepScaling,
 }
 
 impl QLambdaParams {
@@ -191,7 +231,20 @@ impl QLambdaParams {
             lambda: TraceDecay::new(lambda)?,
             watkins: false,
             trace_threshold: TraceThreshold::new(Self::DEFAULT_TRACE_THRESHOLD)?,
+            step_scaling: StepScaling::PerFeature,
         })
+    }
+
+    /// Chooses how alpha is applied to the active features (see
+    /// [`StepScaling`]).
+    pub fn step_scaling(mut self, scaling: StepScaling) -> Self {
+        self.step_scaling = scaling;
+        self
+    }
+
+    /// How alpha is applied to the active features.
+    pub fn scaling(&self) -> StepScaling {
+        self.step_scaling
     }
 
     /// Enables or disables Watkins's cut: clear all traces when the action
@@ -312,22 +365,22 @@ impl Learner for QLambda {
         if p.watkins && !q.is_greedy_unchecked(e.x, e.action) {
             self.traces.clear();
         }
-        let dim = q.dim();
+        let n = q.num_actions();
         for &i in e.x.indices() {
-            self.traces.replace(e.action * dim + i as usize)?;
+            self.traces.replace(i as usize * n + e.action)?;
         }
-        let step = p.alpha.get() * delta;
-        let w = q.weights_mut();
-        for (idx, trace) in self.traces.iter() {
-            w[idx] += step * trace;
-        }
+        let step = p.step_scaling.step(p.alpha.get(), e.x.len()) * delta;
         if e.status.is_done() {
+            self.traces.apply(q.weights_mut(), step)?;
             self.traces.clear();
         } else {
-            self.traces.decay(
+            // Eq. 2.7 and 2.8 in one pass over the eligible weights.
+            self.traces.apply_and_decay(
+                q.weights_mut(),
+                step,
                 p.gamma.get() * p.lambda.get(),
                 p.trace_threshold.get(),
-            );
+            )?;
         }
         Ok(delta)
     }

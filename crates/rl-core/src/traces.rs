@@ -1,15 +1,18 @@
 //! Sparse replacing eligibility traces (thesis eq. 2.7-2.8).
 
-use crate::error::{Result, RlError};
+use crate::error::{DimensionError, Result, RlError};
 use serde::{Deserialize, Serialize};
+
+const ABSENT: u32 = u32::MAX;
 
 /// Eligibility traces over a weight vector, stored sparsely.
 ///
 /// With binary features only a few weights are eligible at a time, so the
-/// trace keeps a dense value array (for O(1) replacement) and a list of the
-/// indices that are non-zero (so decay and the weight update touch only
-/// those). Entries that decay below a threshold are dropped, which bounds the
-/// list length at about `active features x log(threshold) / log(gamma lambda)`.
+/// non-zero traces are kept as a compact list of `(weight index, trace)`
+/// plus a position map for O(1) replacement. Decay and the weight update
+/// walk only the list, in one pass ([`apply_and_decay`](Self::apply_and_decay)).
+/// Entries that decay below a threshold are dropped, which bounds the list
+/// at about `active features x ln(threshold) / ln(gamma lambda)` entries.
 ///
 /// ```
 /// use rl_core::traces::SparseTraces;
@@ -21,123 +24,215 @@ use serde::{Deserialize, Serialize};
 /// assert!(e.is_empty());
 /// # Ok::<(), rl_core::RlError>(())
 /// ```
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "RawTraces")]
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(try_from = "RawTraces", into = "RawTraces")]
 pub struct SparseTraces {
-    values: Vec<f64>,
-    nonzero: Vec<u32>,
+    /// Weight index of each non-zero trace.
+    index: Vec<u32>,
+    /// Its trace, parallel to `index`.
+    value: Vec<f64>,
+    /// Position in the list of each weight's trace, or `ABSENT`.
+    position: Vec<u32>,
+}
+
+impl PartialEq for SparseTraces {
+    /// Equal when they hold the same traces, whatever the list order.
+    fn eq(&self, other: &Self) -> bool {
+        self.position.len() == other.position.len()
+            && self.len() == other.len()
+            && self.iter().all(|(i, v)| other.get(i) == v)
+    }
 }
 
 impl SparseTraces {
-    /// Traces for a weight vector of length `len`, all zero.
+    /// Traces for a weight vector of length `len` (below 2^32 - 1), all zero.
     pub fn new(len: usize) -> Self {
         SparseTraces {
-            values: vec![0.0; len],
-            nonzero: Vec::new(),
+            index: Vec::new(),
+            value: Vec::new(),
+            position: vec![ABSENT; len],
         }
     }
 
     /// Length of the weight vector the traces cover.
     pub fn capacity(&self) -> usize {
-        self.values.len()
+        self.position.len()
     }
 
     /// Number of non-zero traces.
     #[inline]
     pub fn len(&self) -> usize {
-        self.nonzero.len()
+        self.index.len()
     }
 
     /// `true` when every trace is zero.
     #[inline]
     pub fn is_empty(&self) -> bool {
-        self.nonzero.is_empty()
+        self.index.is_empty()
     }
 
-    /// The trace of weight `index` (0 outside the range).
+    /// The trace of weight `index` (0 if none, or outside the range).
     pub fn get(&self, index: usize) -> f64 {
-        self.values.get(index).copied().unwrap_or(0.0)
+        match self.position.get(index) {
+            Some(&p) if p != ABSENT => self.value[p as usize],
+            _ => 0.0,
+        }
     }
 
     /// Sets the trace of weight `index` to 1 (a replacing trace).
     #[inline]
     pub fn replace(&mut self, index: usize) -> Result<()> {
-        let capacity = self.values.len();
-        let v = self
-            .values
-            .get_mut(index)
-            .ok_or(RlError::InvalidFeature { index, dim: capacity })?;
-        if *v == 0.0 {
-            self.nonzero.push(index as u32);
+        let capacity = self.position.len();
+        let p = self.position.get_mut(index).ok_or(RlError::InvalidFeature {
+            index,
+            dim: capacity,
+        })?;
+        if *p == ABSENT {
+            *p = self.index.len() as u32;
+            self.index.push(index as u32);
+            self.value.push(1.0);
+        } else {
+            self.value[*p as usize] = 1.0;
         }
-        *v = 1.0;
         Ok(())
     }
 
+    /// Keeps the entries whose trace `f(weight index, trace)` returns
+    /// `Some(new trace)` for, compacting the list in order.
+    #[inline]
+    fn retain_map(&mut self, mut f: impl FnMut(usize, f64) -> Option<f64>) {
+        let mut kept = 0;
+        for k in 0..self.index.len() {
+            let i = self.index[k];
+            match f(i as usize, self.value[k]) {
+                Some(v) => {
+                    self.index[kept] = i;
+                    self.value[kept] = v;
+                    self.position[i as usize] = kept as u32;
+                    kept += 1;
+                }
+                None => self.position[i as usize] = ABSENT,
+            }
+        }
+        self.index.truncate(kept);
+        self.value.truncate(kept);
+    }
+
     /// Multiplies every trace by `factor` (gamma lambda, eq. 2.8) and drops
-    /// the ones whose magnitude falls below `threshold`.
+    /// the ones whose magnitude falls below `threshold` (or to zero).
     #[inline]
     pub fn decay(&mut self, factor: f64, threshold: f64) {
-        let values = &mut self.values;
-        self.nonzero.retain(|&i| {
-            let v = &mut values[i as usize];
-            *v *= factor;
-            if v.abs() >= threshold && *v != 0.0 {
-                true
-            } else {
-                *v = 0.0;
-                false
-            }
+        self.retain_map(|_, v| {
+            let v = v * factor;
+            (v.abs() >= threshold && v != 0.0).then_some(v)
         });
+    }
+
+    fn check_len(&self, weights: &[f64]) -> Result<()> {
+        if weights.len() == self.position.len() {
+            Ok(())
+        } else {
+            Err(DimensionError {
+                what: "weights covered by traces",
+                expected: self.position.len(),
+                actual: weights.len(),
+            }
+            .into())
+        }
+    }
+
+    /// `w += step * e` (eq. 2.7 with `step = alpha delta`).
+    #[inline]
+    pub fn apply(&self, weights: &mut [f64], step: f64) -> Result<()> {
+        self.check_len(weights)?;
+        for (&i, &v) in self.index.iter().zip(&self.value) {
+            weights[i as usize] += step * v;
+        }
+        Ok(())
+    }
+
+    /// `w += step * e`, then `e *= factor` dropping entries below
+    /// `threshold`: eq. 2.7 and 2.8 in a single pass over the list.
+    #[inline]
+    pub fn apply_and_decay(
+        &mut self,
+        weights: &mut [f64],
+        step: f64,
+        factor: f64,
+        threshold: f64,
+    ) -> Result<()> {
+        self.check_len(weights)?;
+        self.retain_map(|i, v| {
+            weights[i] += step * v;
+            let v = v * factor;
+            (v.abs() >= threshold && v != 0.0).then_some(v)
+        });
+        Ok(())
     }
 
     /// Sets every trace to zero.
     #[inline]
     pub fn clear(&mut self) {
-        for &i in &self.nonzero {
-            self.values[i as usize] = 0.0;
+        for &i in &self.index {
+            self.position[i as usize] = ABSENT;
         }
-        self.nonzero.clear();
+        self.index.clear();
+        self.value.clear();
     }
 
     /// The non-zero traces as `(weight index, trace)`.
     #[inline]
     pub fn iter(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
-        self.nonzero
+        self.index
             .iter()
-            .map(|&i| (i as usize, self.values[i as usize]))
+            .zip(&self.value)
+            .map(|(&i, &v)| (i as usize, v))
     }
 }
 
-/// The serialised form, checked on the way in so that a loaded trace keeps
-/// the invariant "`nonzero` lists exactly the non-zero values, once each".
-#[derive(Deserialize)]
+/// The serialised form: the weight-vector length and the non-zero entries.
+/// Checked on the way in: indices in range and distinct, traces finite and
+/// non-zero.
+#[derive(Serialize, Deserialize)]
 struct RawTraces {
-    values: Vec<f64>,
-    nonzero: Vec<u32>,
+    len: u64,
+    entries: Vec<(u32, f64)>,
+}
+
+impl From<SparseTraces> for RawTraces {
+    fn from(t: SparseTraces) -> Self {
+        RawTraces {
+            len: t.position.len() as u64,
+            entries: t.index.into_iter().zip(t.value).collect(),
+        }
+    }
 }
 
 impl TryFrom<RawTraces> for SparseTraces {
     type Error = String;
 
     fn try_from(raw: RawTraces) -> std::result::Result<Self, String> {
-        let mut listed = vec![false; raw.values.len()];
-        for &i in &raw.nonzero {
-            let i = i as usize;
-            match listed.get_mut(i) {
-                Some(seen @ false) => *seen = true,
-                Some(true) => return Err(format!("trace index {i} listed twice")),
+        let len = usize::try_from(raw.len)
+            .ok()
+            .filter(|&l| l < ABSENT as usize)
+            .ok_or("trace length too large")?;
+        if raw.entries.len() > len {
+            return Err("more trace entries than weights".into());
+        }
+        let mut t = SparseTraces::new(len);
+        for (i, v) in raw.entries {
+            if !v.is_finite() || v == 0.0 {
+                return Err(format!("trace of weight {i} is {v}"));
+            }
+            match t.position.get(i as usize) {
                 None => return Err(format!("trace index {i} out of range")),
+                Some(&p) if p != ABSENT => return Err(format!("trace index {i} listed twice")),
+                Some(_) => {}
             }
+            t.position[i as usize] = t.index.len() as u32;
+            t.index.push(i);
+            t.value.push(v);
         }
-        for (i, (&v, &l)) in raw.values.iter().zip(&listed).enumerate() {
-            if !v.is_finite() || (v != 0.0) != l {
-                return Err(format!("trace {i} inconsistent with its index list"));
-            }
-        }
-        Ok(SparseTraces {
-            values: raw.values,
-            nonzero: raw.nonzero,
-        })
+        Ok(t)
     }
 }

@@ -6,16 +6,20 @@ use serde::{Deserialize, Serialize};
 
 /// `Q(s, a) = sum of w[a][i] over the active features i of s` (eq. 2.9).
 ///
-/// One weight vector per action over the state features, stored action-major
-/// in one flat slice (`w[a * dim + i]`), which is what ch. 5's cosine
-/// similarity and SOM consume. With [`Tabular`](crate::features::Tabular)
-/// features this is exactly a Q-table.
+/// One weight per (feature, action) pair, stored feature-major in one flat
+/// slice (`w[i * num_actions + a]`, see [`LinearQ::index`]), which is what
+/// ch. 5's cosine similarity and SOM consume. Feature-major keeps the values
+/// of all actions of one feature together, so `Q(s, .)` for a state reads
+/// one short contiguous row per active feature. With
+/// [`Tabular`](crate::features::Tabular) features this is exactly a Q-table
+/// with one row per state.
 ///
 /// ```
 /// use rl_core::features::ActiveFeatures;
 /// use rl_core::value::LinearQ;
 ///
-/// let q = LinearQ::from_weights(2, 3, vec![1.0, 2.0, 3.0, 10.0, 20.0, 30.0])?;
+/// // Rows are features, columns actions.
+/// let q = LinearQ::from_weights(2, 3, vec![1.0, 10.0, 2.0, 20.0, 3.0, 30.0])?;
 /// let x = ActiveFeatures::from_indices(3, [0, 2])?;
 /// assert_eq!(q.q(&x, 0)?, 4.0);
 /// assert_eq!(q.q(&x, 1)?, 40.0);
@@ -55,7 +59,7 @@ impl LinearQ {
     }
 
     /// A model from stored weights (`num_actions * dim` finite values,
-    /// action-major).
+    /// feature-major as in [`LinearQ::index`]).
     pub fn from_weights(num_actions: usize, dim: usize, weights: Vec<f64>) -> Result<Self> {
         Self::check_shape(num_actions, dim)?;
         if weights.len() != num_actions * dim {
@@ -105,7 +109,14 @@ impl LinearQ {
         self.dim
     }
 
-    /// All weights, action-major: `w[a * dim + i]`.
+    /// Position of the weight of feature `i` and action `a` in
+    /// [`weights`](Self::weights): `i * num_actions + a`.
+    #[inline]
+    pub fn index(&self, feature: usize, action: usize) -> usize {
+        feature * self.num_actions + action
+    }
+
+    /// All weights, feature-major: `w[i * num_actions + a]`.
     #[inline]
     pub fn weights(&self) -> &[f64] {
         &self.weights
@@ -117,10 +128,16 @@ impl LinearQ {
         &mut self.weights
     }
 
-    /// The weights of one action.
-    pub fn action_weights(&self, action: usize) -> Result<&[f64]> {
+    /// The weights of one action over all features (a strided copy).
+    pub fn action_weights(&self, action: usize) -> Result<Vec<f64>> {
         self.check_action(action)?;
-        Ok(&self.weights[action * self.dim..(action + 1) * self.dim])
+        Ok(self
+            .weights
+            .iter()
+            .skip(action)
+            .step_by(self.num_actions)
+            .copied()
+            .collect())
     }
 
     /// Checks that `x` indexes this model's feature space.
@@ -152,9 +169,7 @@ impl LinearQ {
             }
             .into());
         }
-        for (a, q) in out.iter_mut().enumerate() {
-            *q = self.q_unchecked(x, a);
-        }
+        self.q_values_unchecked(x, out);
         Ok(())
     }
 
@@ -176,15 +191,41 @@ impl LinearQ {
     // below its dim, so indexing stays in bounds.
     #[inline]
     pub(crate) fn q_unchecked(&self, x: &ActiveFeatures, action: usize) -> f64 {
-        let w = &self.weights[action * self.dim..(action + 1) * self.dim];
-        x.indices().iter().map(|&i| w[i as usize]).sum()
+        let n = self.num_actions;
+        x.indices()
+            .iter()
+            .map(|&i| self.weights[i as usize * n + action])
+            .sum()
+    }
+
+    /// `Q(s, .)` into `out` (`out.len() == num_actions`): one contiguous
+    /// row per active feature, summed in feature order, so every action's
+    /// value is the same sum `q_unchecked` computes, bit for bit.
+    #[inline]
+    pub(crate) fn q_values_unchecked(&self, x: &ActiveFeatures, out: &mut [f64]) {
+        let n = self.num_actions;
+        out.fill(0.0);
+        for &i in x.indices() {
+            let row = &self.weights[i as usize * n..(i as usize + 1) * n];
+            for (o, w) in out.iter_mut().zip(row) {
+                *o += w;
+            }
+        }
     }
 
     #[inline]
     pub(crate) fn max_q_unchecked(&self, x: &ActiveFeatures) -> f64 {
-        (0..self.num_actions)
-            .map(|a| self.q_unchecked(x, a))
-            .fold(f64::NEG_INFINITY, f64::max)
+        // Small action sets (the thesis's have 2-9) fit on the stack.
+        let mut buf = [0.0f64; 16];
+        if self.num_actions <= buf.len() {
+            let out = &mut buf[..self.num_actions];
+            self.q_values_unchecked(x, out);
+            out.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        } else {
+            (0..self.num_actions)
+                .map(|a| self.q_unchecked(x, a))
+                .fold(f64::NEG_INFINITY, f64::max)
+        }
     }
 
     /// `true` when `action` attains `max_a Q(s, a)` (ties count as greedy).

@@ -1,0 +1,173 @@
+//! Property tests (proptest) of rl-core's invariants. Every test name starts
+//! with `prop_` so `cargo xtask proptest` can run them with more cases.
+
+use proptest::prelude::*;
+use rl_core::persist;
+use rl_core::prelude::*;
+use rl_core::similarity::cosine_similarity;
+
+fn finite_f64() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        -1e6..1e6f64,
+        Just(0.0),
+        Just(-0.0),
+        Just(f64::MIN_POSITIVE),
+        Just(f64::MAX),
+        Just(f64::MIN),
+        Just(5e-324),
+        any::<f64>().prop_filter("finite", |x| x.is_finite()),
+    ]
+}
+
+fn linear_q() -> impl Strategy<Value = LinearQ> {
+    (1usize..6, 1usize..24).prop_flat_map(|(a, d)| {
+        proptest::collection::vec(finite_f64(), a * d)
+            .prop_map(move |w| LinearQ::from_weights(a, d, w).unwrap())
+    })
+}
+
+proptest! {
+    #[test]
+    fn prop_cosine_similarity_is_bounded_and_symmetric(
+        pair in (1usize..64).prop_flat_map(|n| (
+            proptest::collection::vec(finite_f64(), n),
+            proptest::collection::vec(finite_f64(), n),
+        ))
+    ) {
+        let (a, b) = pair;
+        let ab = cosine_similarity(&a, &b).unwrap();
+        let ba = cosine_similarity(&b, &a).unwrap();
+        prop_assert!((-1.0..=1.0).contains(&ab), "cos = {}", ab);
+        prop_assert_eq!(ab.to_bits(), ba.to_bits());
+        // A vector is maximally similar to itself unless it is zero.
+        let aa = cosine_similarity(&a, &a).unwrap();
+        if a.iter().any(|&x| x != 0.0) {
+            prop_assert!((aa - 1.0).abs() < 1e-12, "cos(a, a) = {}", aa);
+        } else {
+            prop_assert_eq!(aa, 0.0);
+        }
+    }
+
+    #[test]
+    fn prop_save_load_round_trips_bit_exactly(q in linear_q()) {
+        let bytes = persist::to_bytes(&q).unwrap();
+        let back: LinearQ = persist::from_bytes(&bytes).unwrap();
+        prop_assert_eq!(back.num_actions(), q.num_actions());
+        prop_assert_eq!(back.dim(), q.dim());
+        for (x, y) in q.weights().iter().zip(back.weights()) {
+            prop_assert_eq!(x.to_bits(), y.to_bits());
+        }
+    }
+
+    #[test]
+    fn prop_any_corruption_of_a_saved_file_is_detected(
+        q in linear_q(),
+        pos in any::<prop::sample::Index>(),
+        flip in 1u8..=255,
+        cut in any::<prop::sample::Index>(),
+        extra in proptest::collection::vec(any::<u8>(), 1..8),
+    ) {
+        let bytes = persist::to_bytes(&q).unwrap();
+        // Any change to any one byte: CRC-32 detects every burst of <= 32 bits.
+        let mut bad = bytes.clone();
+        bad[pos.index(bytes.len())] ^= flip;
+        prop_assert!(persist::from_bytes::<LinearQ>(&bad).is_err());
+        // Any truncation.
+        let n = cut.index(bytes.len());
+        prop_assert!(persist::from_bytes::<LinearQ>(&bytes[..n]).is_err());
+        // Any appended bytes.
+        let mut long = bytes.clone();
+        long.extend_from_slice(&extra);
+        prop_assert!(persist::from_bytes::<LinearQ>(&long).is_err());
+    }
+
+    #[test]
+    fn prop_time_limit_never_reports_terminated(
+        len in 2usize..12,
+        max_steps in 1usize..40,
+        actions in proptest::collection::vec(0usize..2, 1..200),
+        seed in any::<u64>(),
+    ) {
+        let mut env = TimeLimit::new(Corridor::new(len).unwrap(), max_steps).unwrap();
+        let mut rng = Seed::root(seed).rng();
+        env.reset(&mut rng);
+        let mut t = 0;
+        for a in actions {
+            let step = env.step(a, &mut rng).unwrap();
+            t += 1;
+            prop_assert_ne!(step.status, EpisodeStatus::Terminated);
+            prop_assert_eq!(step.status == EpisodeStatus::Truncated, t == max_steps);
+            if step.status.is_done() {
+                prop_assert!(env.step(a, &mut rng).is_err());
+                env.reset(&mut rng);
+                t = 0;
+            }
+        }
+    }
+
+    #[test]
+    fn prop_same_seed_gives_identical_trajectories(seed in any::<u64>(), slip in 0.0..0.5f64) {
+        let run = |seed: u64| {
+            let mut env = TimeLimit::new(
+                rl_core::toy::SlipperyCorridor::new(8, rl_core::params::Probability::new(slip).unwrap()).unwrap(),
+                40,
+            ).unwrap();
+            let features = Tabular::new(8).unwrap();
+            let mut q = LinearQ::zeros(2, 8).unwrap();
+            let mut learner = QLambda::new(QLambdaParams::new(0.3, 0.9, 0.9).unwrap(), &q);
+            let policy = EpsilonGreedy::new(0.3).unwrap();
+            let root = Seed::root(seed);
+            let (mut env_rng, mut pol_rng) = (root.child("env").rng(), root.child("policy").rng());
+            let mut trace = Vec::new();
+            for _ in 0..5 {
+                let mut s = env.reset(&mut env_rng);
+                loop {
+                    let x = features.features(&s).unwrap();
+                    let a = policy.select(&q.q_values(&x).unwrap(), &mut pol_rng).unwrap();
+                    let step = env.step(a, &mut env_rng).unwrap();
+                    let r = if step.status == EpisodeStatus::Terminated { 1.0 } else { 0.0 };
+                    let x2 = features.features(&step.state).unwrap();
+                    learner.update(&mut q, &Experience { x: &x, action: a, reward: r, x_next: &x2, status: step.status }).unwrap();
+                    trace.push((s, a));
+                    s = step.state;
+                    if step.status.is_done() { break; }
+                }
+            }
+            (trace, q.weights().iter().map(|w| w.to_bits()).collect::<Vec<_>>())
+        };
+        prop_assert_eq!(run(seed), run(seed));
+    }
+
+    #[test]
+    fn prop_one_hot_bins_activate_one_feature_per_dimension(
+        xs in proptest::collection::vec(-100.0..100.0f64, 1..5),
+        bins in 1usize..120,
+    ) {
+        let spec = BinSpec::new(-50.0, 50.0, bins).unwrap();
+        let map = OneHotBins::new(vec![spec; xs.len()]).unwrap();
+        let x = map.features(&xs).unwrap();
+        prop_assert_eq!(x.len(), xs.len());
+        for (d, &i) in x.indices().iter().enumerate() {
+            prop_assert!((i as usize) >= d * bins && (i as usize) < (d + 1) * bins);
+        }
+    }
+
+    #[test]
+    fn prop_traces_stay_consistent_and_bounded(
+        ops in proptest::collection::vec((0usize..50, any::<bool>()), 1..300),
+    ) {
+        let mut e = rl_core::traces::SparseTraces::new(50);
+        for (i, decay) in ops {
+            e.replace(i).unwrap();
+            if decay { e.decay(0.81, 1e-3); }
+            let listed: Vec<_> = e.iter().collect();
+            prop_assert!(listed.iter().all(|&(_, v)| v > 0.0 && v <= 1.0));
+            prop_assert_eq!(listed.len(), (0..50).filter(|&j| e.get(j) != 0.0).count());
+        }
+        // Round-trips through the checked deserialiser.
+        let cfg = bincode::config::standard();
+        let bytes = bincode::serde::encode_to_vec(&e, cfg).unwrap();
+        let (back, _): (rl_core::traces::SparseTraces, usize) = bincode::serde::decode_from_slice(&bytes, cfg).unwrap();
+        prop_assert_eq!(back, e);
+    }
+}

@@ -1,0 +1,212 @@
+//! The cell cache: one JSON file per finished cell, written atomically.
+//!
+//! A file is reused only if it parses, has this build's format version and
+//! records the same target, mode, cell id, seed and configuration as the
+//! cell being planned; anything else is recomputed and overwritten.
+
+use std::path::{Path, PathBuf};
+
+use rl_core::seed::Seed;
+use serde::{Deserialize, Serialize};
+
+use super::{CellOutput, Mode, write_file};
+use crate::Error;
+
+/// Version of the cell file format; bump it when [`CellRecord`] changes.
+pub const FORMAT: u32 = 1;
+
+/// The content of a cell file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CellRecord {
+    /// [`FORMAT`] at the time of writing.
+    pub format: u32,
+    /// The target's id.
+    pub target: String,
+    /// The mode the cell belongs to.
+    pub mode: Mode,
+    /// The cell's id.
+    pub cell: String,
+    /// The cell's seed (derived from root seed, target id and cell id).
+    pub seed: Seed,
+    /// The cell's configuration.
+    pub config: serde_json::Value,
+    /// What the cell computed.
+    pub output: CellOutput,
+}
+
+impl CellRecord {
+    /// Whether `self` was computed for the same cell as `other` (everything
+    /// but the output is equal).
+    pub fn same_cell(&self, other: &CellRecord) -> bool {
+        self.format == other.format
+            && self.target == other.target
+            && self.mode == other.mode
+            && self.cell == other.cell
+            && self.seed == other.seed
+            && self.config == other.config
+    }
+}
+
+/// `<out>/cells/<target>/<mode>/<cell>.json`.
+pub fn cell_path(out: &Path, target: &str, mode: Mode, cell: &str) -> PathBuf {
+    out.join("cells")
+        .join(target)
+        .join(mode.as_str())
+        .join(format!("{cell}.json"))
+}
+
+/// What the cache holds for a planned cell.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Lookup {
+    /// A matching record: the cell is done.
+    Hit(CellRecord),
+    /// No file.
+    Missing,
+    /// A well-formed record of a different seed, configuration or format.
+    Stale(String),
+    /// An unreadable or unparsable file.
+    Corrupt(String),
+}
+
+/// Looks up the cell `expected` (whose output is ignored) at `path`.
+pub fn lookup(path: &Path, expected: &CellRecord) -> Lookup {
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Lookup::Missing,
+        Err(e) => return Lookup::Corrupt(format!("unreadable: {e}")),
+    };
+    let record: CellRecord = match serde_json::from_slice(&bytes) {
+        Ok(r) => r,
+        Err(e) => return Lookup::Corrupt(format!("does not parse: {e}")),
+    };
+    if record.same_cell(expected) {
+        return Lookup::Hit(record);
+    }
+    let what = if record.format != expected.format {
+        "format version"
+    } else if record.seed != expected.seed {
+        "seed"
+    } else if record.config != expected.config {
+        "configuration"
+    } else {
+        "target, mode or cell id"
+    };
+    Lookup::Stale(format!("different {what}"))
+}
+
+/// Writes `record` to `path` atomically (creating directories) and returns
+/// the record as read back from the bytes written, so a fresh cell and a
+/// cached one are the same value.
+pub fn store(path: &Path, record: &CellRecord) -> Result<CellRecord, Error> {
+    let what = || format!("cell {}/{}", record.target, record.cell);
+    let mut bytes = serde_json::to_vec_pretty(record).map_err(|e| Error::json(what(), e))?;
+    bytes.push(b'\n');
+    if let Some(dir) = path.parent() {
+        super::create_dir(dir)?;
+    }
+    write_file(path, &bytes)?;
+    serde_json::from_slice(&bytes).map_err(|e| Error::json(what(), e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    fn record(output: CellOutput) -> CellRecord {
+        CellRecord {
+            format: FORMAT,
+            target: "T".into(),
+            mode: Mode::Quick,
+            cell: "c=1".into(),
+            seed: Seed::root(3).child("T").child("c=1"),
+            config: json!({"a": 0.1, "b": [1, 2]}),
+            output,
+        }
+    }
+
+    #[test]
+    fn path_layout() {
+        let p = cell_path(Path::new("out"), "F5.2", Mode::Full, "gt=0.3");
+        assert_eq!(p, Path::new("out/cells/F5.2/full/gt=0.3.json"));
+    }
+
+    #[test]
+    fn store_then_lookup_hits_and_leaves_no_temporary_files() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = cell_path(dir.path(), "T", Mode::Quick, "c=1");
+        let r = record(json!({"x": [0.1, 1e-300, 123456.789, 0.30000000000000004, -0.0]}));
+        let back = store(&path, &r).expect("store");
+        assert_eq!(back, r, "floats must round-trip exactly");
+        assert_eq!(lookup(&path, &record(json!(null))), Lookup::Hit(r));
+        let names: Vec<_> = std::fs::read_dir(path.parent().expect("parent"))
+            .expect("read_dir")
+            .map(|e| e.expect("entry").file_name())
+            .collect();
+        assert_eq!(names, ["c=1.json"]);
+    }
+
+    #[test]
+    fn lookup_classifies_missing_stale_and_corrupt() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("c.json");
+        let expected = record(json!(null));
+        assert_eq!(lookup(&path, &expected), Lookup::Missing);
+
+        store(&path, &record(json!(1))).expect("store");
+        assert!(matches!(lookup(&path, &expected), Lookup::Hit(_)));
+        let mut other_config = expected.clone();
+        other_config.config = json!({"a": 0.2, "b": [1, 2]});
+        assert!(matches!(lookup(&path, &other_config), Lookup::Stale(m) if m.contains("configuration")));
+        let mut other_seed = expected.clone();
+        other_seed.seed = Seed::root(4);
+        assert!(matches!(lookup(&path, &other_seed), Lookup::Stale(m) if m.contains("seed")));
+        let mut other_format = expected.clone();
+        other_format.format = FORMAT + 1;
+        assert!(matches!(lookup(&path, &other_format), Lookup::Stale(m) if m.contains("format")));
+
+        let bytes = std::fs::read(&path).expect("read");
+        std::fs::write(&path, &bytes[..bytes.len() / 2]).expect("truncate");
+        assert!(matches!(lookup(&path, &expected), Lookup::Corrupt(_)));
+        std::fs::write(&path, b"").expect("empty");
+        assert!(matches!(lookup(&path, &expected), Lookup::Corrupt(_)));
+        std::fs::write(&path, b"{\"format\": 1}").expect("partial record");
+        assert!(matches!(lookup(&path, &expected), Lookup::Corrupt(_)));
+    }
+
+    /// A reader racing a writer that alternates two large records must only
+    /// ever see one of them complete, never a torn or empty file. (With a
+    /// plain `std::fs::write` this fails within a few iterations.)
+    #[test]
+    fn cell_writes_are_atomic() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("c.json");
+        let big = |v: f64| record(json!({ "series": vec![v; 100_000] }));
+        let (a, b) = (big(0.25), big(0.5));
+        store(&path, &a).expect("store");
+        let done = AtomicBool::new(false);
+        let (reads, torn) = std::thread::scope(|s| {
+            s.spawn(|| {
+                for i in 0..40 {
+                    store(&path, if i % 2 == 0 { &b } else { &a }).expect("store");
+                }
+                done.store(true, Ordering::SeqCst);
+            });
+            let (mut reads, mut torn) = (0u32, 0u32);
+            loop {
+                let finished = done.load(Ordering::SeqCst);
+                reads += 1;
+                let whole = std::fs::read(&path)
+                    .ok()
+                    .and_then(|bytes| serde_json::from_slice::<CellRecord>(&bytes).ok())
+                    .is_some_and(|r| r == a || r == b);
+                torn += u32::from(!whole);
+                if finished {
+                    break (reads, torn);
+                }
+            }
+        });
+        assert_eq!(torn, 0, "{torn} of {reads} reads saw a partial file");
+    }
+}

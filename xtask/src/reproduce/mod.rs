@@ -1,0 +1,176 @@
+//! The reproduction harness: runs the cells of the selected targets in
+//! parallel, caches each finished cell, and writes the report.
+//!
+//! Layout of the output directory `<out>`:
+//!
+//! | path | content |
+//! |---|---|
+//! | `cells/<target>/<mode>/<cell>.json` | one finished cell: seed, config, output ([`cache`]) |
+//! | `<target>/*.csv`, `<target>/*.json` | every series a target reports ([`table`]) |
+//! | `<target>/*.svg` | its figures ([`figure`]) |
+//! | `report.md`, `report.json` | one section per target ([`report`]) |
+//!
+//! A cell's seed is `Seed::root(seed).child(target).child(cell)`: it depends
+//! on nothing else, so results are identical for any `--jobs` and any
+//! scheduling order. A killed run resumes: cells whose file exists and
+//! matches are reused, missing, stale or corrupt ones are recomputed. The
+//! report is rebuilt from the cells every time, so a resumed run writes the
+//! same report as an uninterrupted one.
+
+pub mod cache;
+pub mod cells;
+pub mod figure;
+pub mod report;
+pub mod table;
+pub mod target;
+
+use std::fmt;
+use std::num::NonZeroUsize;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub use cells::RunStats;
+pub use report::{Claim, MdTable, ReportSection, Verdict};
+pub use target::{CellOutput, CellSpec, Target};
+
+use crate::Error;
+
+/// How much work a target does: `Quick` for CI (minutes for the whole
+/// registry), `Full` for the thesis's run counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Few runs per configuration.
+    Quick,
+    /// The thesis's run counts.
+    Full,
+}
+
+impl Mode {
+    /// The lowercase name, used in paths and the report.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Quick => "quick",
+            Mode::Full => "full",
+        }
+    }
+}
+
+impl fmt::Display for Mode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// What to reproduce and where.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// Quick or full run counts.
+    pub mode: Mode,
+    /// Target ids to run; empty means all of the registry.
+    pub only: Vec<String>,
+    /// Worker threads.
+    pub jobs: NonZeroUsize,
+    /// The root seed.
+    pub seed: u64,
+    /// The output directory.
+    pub out: PathBuf,
+    /// If set, report.md is also copied here.
+    pub summary: Option<PathBuf>,
+    /// No progress bar and no notes on stderr.
+    pub quiet: bool,
+}
+
+/// What a finished run produced.
+#[derive(Debug)]
+pub struct Outcome {
+    /// Path of the Markdown report.
+    pub report_md: PathBuf,
+    /// Path of the JSON report.
+    pub report_json: PathBuf,
+    /// One section per target, in registry order.
+    pub sections: Vec<ReportSection>,
+    /// Which cells were computed and which reused.
+    pub stats: RunStats,
+}
+
+/// The targets of `registry` that `only` selects, in registry order.
+///
+/// Fails on an id that is not in the registry.
+pub fn select<'a>(registry: &'a [Box<dyn Target>], only: &[String]) -> Result<Vec<&'a dyn Target>, Error> {
+    for id in only {
+        if !registry.iter().any(|t| t.id() == id) {
+            let known: Vec<&str> = registry.iter().map(|t| t.id()).collect();
+            return Err(Error::UnknownTarget {
+                id: id.clone(),
+                known: known.join(", "),
+            });
+        }
+    }
+    Ok(registry
+        .iter()
+        .filter(|t| only.is_empty() || only.iter().any(|id| id == t.id()))
+        .map(|t| t.as_ref())
+        .collect())
+}
+
+/// Runs the targets of `registry` selected by `options` and writes the
+/// per-target outputs and the report.
+pub fn run(registry: &[Box<dyn Target>], options: &Options) -> Result<Outcome, Error> {
+    let targets = select(registry, &options.only)?;
+    let plan = cells::plan(&targets, options.mode, options.seed, &options.out)?;
+    let (finished, stats) = cells::run(&plan, options.jobs, options.quiet)?;
+
+    let mut sections = Vec::with_capacity(targets.len());
+    for target in &targets {
+        let cells: Vec<(CellSpec, CellOutput)> = finished
+            .iter()
+            .filter(|c| c.target == target.id())
+            .map(|c| (CellSpec { id: c.cell.clone(), config: c.config.clone() }, c.output.clone()))
+            .collect();
+        let dir = options.out.join(target.id());
+        create_dir(&dir)?;
+        let section = target.report(options.mode, &cells, &dir)?;
+        sections.push(section);
+    }
+
+    let header = report::Header {
+        mode: options.mode,
+        seed: options.seed,
+    };
+    let report_md = options.out.join("report.md");
+    let report_json = options.out.join("report.json");
+    let markdown = report::render_markdown(&header, &sections);
+    write_file(&report_md, markdown.as_bytes())?;
+    let json = report::render_json(&header, &sections)?;
+    write_file(&report_json, &json)?;
+    if let Some(summary) = &options.summary {
+        if let Some(parent) = summary.parent().filter(|p| !p.as_os_str().is_empty()) {
+            create_dir(parent)?;
+        }
+        write_file(summary, markdown.as_bytes())?;
+    }
+    Ok(Outcome {
+        report_md,
+        report_json,
+        sections,
+        stats,
+    })
+}
+
+/// Creates `dir` and its parents.
+pub(crate) fn create_dir(dir: &Path) -> Result<(), Error> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))
+}
+
+/// Writes `bytes` to `path` atomically (see [`rl_core::persist::write_atomic`]).
+pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), Error> {
+    rl_core::persist::write_atomic(path, bytes).map_err(|source| Error::Write {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,90 @@
+//! Numeric tables (named columns of numbers) written as CSV and JSON.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::write_file;
+use crate::Error;
+
+/// A table of numbers: one name per column, rows of equal length.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Table {
+    /// Column names (CSV header).
+    pub columns: Vec<String>,
+    /// The rows.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Table {
+    /// A table from columns of equal length, given as `(name, values)`.
+    ///
+    /// Fails if the columns differ in length.
+    pub fn from_columns(columns: &[(&str, &[f64])]) -> Result<Self, String> {
+        let len = columns.first().map_or(0, |(_, v)| v.len());
+        if let Some((name, v)) = columns.iter().find(|(_, v)| v.len() != len) {
+            return Err(format!("column {name} has {} values, expected {len}", v.len()));
+        }
+        Ok(Table {
+            columns: columns.iter().map(|(n, _)| n.to_string()).collect(),
+            rows: (0..len).map(|i| columns.iter().map(|(_, v)| v[i]).collect()).collect(),
+        })
+    }
+
+    /// The table as CSV: a header line, then one line per row. Numbers use
+    /// Rust's shortest round-trip formatting.
+    pub fn to_csv(&self) -> String {
+        let mut csv = self.columns.join(",");
+        csv.push('\n');
+        for row in &self.rows {
+            for (i, x) in row.iter().enumerate() {
+                if i > 0 {
+                    csv.push(',');
+                }
+                let _ = write!(csv, "{x:?}");
+            }
+            csv.push('\n');
+        }
+        csv
+    }
+
+    /// The table as JSON: `{"columns": [...], "rows": [[...], ...]}`.
+    pub fn to_json(&self) -> Result<Vec<u8>, Error> {
+        serde_json::to_vec(self).map_err(|e| Error::json("table", e))
+    }
+
+    /// Writes `<dir>/<name>.csv` and `<dir>/<name>.json` and returns their
+    /// file names.
+    pub fn write(&self, dir: &Path, name: &str) -> Result<[String; 2], Error> {
+        let csv = format!("{name}.csv");
+        let json = format!("{name}.json");
+        write_file(&dir.join(&csv), self.to_csv().as_bytes())?;
+        write_file(&dir.join(&json), &self.to_json()?)?;
+        Ok([csv, json])
+    }
+}
+
+/// `dir/name` as a path, for callers that collect written files.
+pub fn in_dir(dir: &Path, name: &str) -> PathBuf {
+    dir.join(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_and_json() {
+        let t = Table::from_columns(&[("n", &[1.0, 2.0]), ("e", &[0.1, 1e-20])]).expect("table");
+        assert_eq!(t.to_csv(), "n,e\n1.0,0.1\n2.0,1e-20\n");
+        let json: serde_json::Value = serde_json::from_slice(&t.to_json().expect("json")).expect("parse");
+        assert_eq!(json["columns"][1], "e");
+        assert_eq!(json["rows"][1][1], 1e-20);
+    }
+
+    #[test]
+    fn ragged_columns_are_rejected() {
+        assert!(Table::from_columns(&[("a", &[1.0]), ("b", &[])]).is_err());
+    }
+}
