@@ -17,18 +17,27 @@ pub fn cargo_program() -> OsString {
     std::env::var_os("CARGO").unwrap_or_else(|| OsString::from("cargo"))
 }
 
-/// `cargo test --workspace --release prop_` with `PROPTEST_CASES=<cases>`.
+/// `cargo test --workspace --all-features --release prop_` with
+/// `PROPTEST_CASES=<cases>`.
 pub fn proptest_command(cases: u32) -> Command {
     let mut cmd = Command::new(cargo_program());
-    cmd.args(["test", "--workspace", "--release", PROPTEST_FILTER])
-        .env("PROPTEST_CASES", cases.to_string());
+    cmd.args([
+        "test",
+        "--workspace",
+        "--all-features",
+        "--release",
+        PROPTEST_FILTER,
+    ])
+    .env("PROPTEST_CASES", cases.to_string());
     cmd
 }
 
-/// `cargo bench --workspace <args>`.
+/// `cargo bench --workspace --all-features <args>` (all features, so the
+/// parallel variants are measured beside the sequential ones).
 pub fn bench_command(args: &[String]) -> Command {
     let mut cmd = Command::new(cargo_program());
-    cmd.args(["bench", "--workspace"]).args(args);
+    cmd.args(["bench", "--workspace", "--all-features"])
+        .args(args);
     cmd
 }
 
@@ -44,7 +53,10 @@ pub fn run_passthrough(mut cmd: Command) -> Result<ExitCode, Error> {
         // Exit codes are 8 bits on Unix; keep a failure a failure elsewhere.
         Some(code) => ExitCode::from(u8::try_from(code).unwrap_or(1).max(1)),
         None => {
-            eprintln!("{} was terminated by a signal", cmd.get_program().to_string_lossy());
+            eprintln!(
+                "{} was terminated by a signal",
+                cmd.get_program().to_string_lossy()
+            );
             ExitCode::FAILURE
         }
     })
@@ -62,16 +74,34 @@ mod tests {
     #[test]
     fn proptest_runs_filtered_release_tests_with_cases() {
         let cmd = proptest_command(123);
-        assert_eq!(args(&cmd), ["test", "--workspace", "--release", "prop_"]);
+        assert_eq!(
+            args(&cmd),
+            [
+                "test",
+                "--workspace",
+                "--all-features",
+                "--release",
+                "prop_"
+            ]
+        );
         let envs: Vec<_> = cmd.get_envs().collect();
-        assert_eq!(envs, [(OsStr::new("PROPTEST_CASES"), Some(OsStr::new("123")))]);
+        assert_eq!(
+            envs,
+            [(OsStr::new("PROPTEST_CASES"), Some(OsStr::new("123")))]
+        );
     }
 
     #[test]
     fn bench_appends_extra_arguments() {
         let extra = ["--bench".to_string(), "horde".to_string()];
-        assert_eq!(args(&bench_command(&extra)), ["bench", "--workspace", "--bench", "horde"]);
-        assert_eq!(args(&bench_command(&[])), ["bench", "--workspace"]);
+        assert_eq!(
+            args(&bench_command(&extra)),
+            ["bench", "--workspace", "--all-features", "--bench", "horde"]
+        );
+        assert_eq!(
+            args(&bench_command(&[])),
+            ["bench", "--workspace", "--all-features"]
+        );
     }
 
     #[cfg(unix)]

@@ -15,7 +15,7 @@ pub const DEFAULT_PROPTEST_CASES: u32 = 4096;
 
 /// `cargo xtask`: project automation.
 #[derive(Debug, Parser)]
-#[command(name = "cargo xtask", version, about, long_about = None)]
+#[command(name = "cargo xtask", bin_name = "cargo xtask", version, about, long_about = None)]
 pub struct Cli {
     /// What to do.
     #[command(subcommand)]
@@ -67,9 +67,9 @@ pub struct ReproduceArgs {
 impl ReproduceArgs {
     /// The harness options these arguments ask for, with progress shown.
     pub fn into_options(self) -> Options {
-        let jobs = self.jobs.unwrap_or_else(|| {
-            std::thread::available_parallelism().unwrap_or(NonZeroUsize::MIN)
-        });
+        let jobs = self
+            .jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().unwrap_or(NonZeroUsize::MIN));
         Options {
             mode: if self.full { Mode::Full } else { Mode::Quick },
             only: self.only,
@@ -141,8 +141,21 @@ mod tests {
     #[test]
     fn reproduce_flags() {
         let o = reproduce(&[
-            "reproduce", "--full", "--only", "F5.2", "T3.1", "--only", "A,B", "--jobs", "3",
-            "--seed", "7", "--out", "x", "--summary", "s.md",
+            "reproduce",
+            "--full",
+            "--only",
+            "F5.2",
+            "T3.1",
+            "--only",
+            "A,B",
+            "--jobs",
+            "3",
+            "--seed",
+            "7",
+            "--out",
+            "x",
+            "--summary",
+            "s.md",
         ])
         .into_options();
         assert_eq!(o.mode, Mode::Full);

@@ -124,6 +124,19 @@ impl Error {
         }
     }
 
+    /// The message followed by the messages of all its sources, separated
+    /// by `": "`.
+    pub fn chain(&self) -> String {
+        let mut text = self.to_string();
+        let mut source = std::error::Error::source(self);
+        while let Some(cause) = source {
+            text.push_str(": ");
+            text.push_str(&cause.to_string());
+            source = cause.source();
+        }
+        text
+    }
+
     /// An [`Error::Json`] about `what`.
     pub fn json(what: impl Into<String>, source: serde_json::Error) -> Self {
         Error::Json {

@@ -40,7 +40,17 @@ fn stream() -> Vec<(usize, ActiveFeatures, usize)> {
     (0..=STREAM)
         .map(|_| {
             let a = rng.random_range(0..ACTIONS);
-            let (dx, dy) = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 0), (0, 1), (1, -1), (1, 0), (1, 1)][a];
+            let (dx, dy) = [
+                (-1, -1),
+                (-1, 0),
+                (-1, 1),
+                (0, -1),
+                (0, 0),
+                (0, 1),
+                (1, -1),
+                (1, 0),
+                (1, 1),
+            ][a];
             x = (x + dx).clamp(0, 99);
             y = (y + dy).clamp(0, 99);
             let env = 200 + ((x / 25) as usize % 4);
@@ -73,16 +83,29 @@ struct DenseQLambda {
 
 impl DenseQLambda {
     fn q(&self, x: &ActiveFeatures, a: usize) -> f64 {
-        x.indices().iter().map(|&i| self.w[i as usize * ACTIONS + a]).sum()
+        x.indices()
+            .iter()
+            .map(|&i| self.w[i as usize * ACTIONS + a])
+            .sum()
     }
 
-    fn update(&mut self, x: &ActiveFeatures, a: usize, r: f64, x2: &ActiveFeatures, terminal: bool) -> f64 {
+    fn update(
+        &mut self,
+        x: &ActiveFeatures,
+        a: usize,
+        r: f64,
+        x2: &ActiveFeatures,
+        terminal: bool,
+    ) -> f64 {
         let mut delta = r - self.q(x, a);
         for &i in x.indices() {
             self.e[i as usize * ACTIONS + a] = 1.0;
         }
         if !terminal {
-            delta += 0.9 * (0..ACTIONS).map(|b| self.q(x2, b)).fold(f64::NEG_INFINITY, f64::max);
+            delta += 0.9
+                * (0..ACTIONS)
+                    .map(|b| self.q(x2, b))
+                    .fold(f64::NEG_INFINITY, f64::max);
         }
         let step = 0.3 / x.len() as f64 * delta;
         for (w, e) in self.w.iter_mut().zip(&self.e) {
@@ -125,6 +148,29 @@ fn bench(c: &mut Criterion) {
                 t += 1;
             })
         });
+        #[cfg(feature = "rayon")]
+        {
+            let mut horde = horde.clone();
+            let mut t = 0;
+            group.bench_with_input(BenchmarkId::new("sparse_traces_parallel", k), &k, |b, _| {
+                b.iter(|| {
+                    let (s, x, a) = &stream[t % STREAM];
+                    let (s2, x2, _) = &stream[t % STREAM + 1];
+                    horde
+                        .observe_parallel(&BehaviourStep {
+                            state: s,
+                            x,
+                            action: *a,
+                            next_state: s2,
+                            x_next: x2,
+                            events: Events::NONE,
+                            status: EpisodeStatus::Running,
+                        })
+                        .unwrap();
+                    t += 1;
+                })
+            });
+        }
         if k <= 100 {
             let tasks: Vec<Cell> = (0..k).map(|t| Cell((t * 7919) % 10_000)).collect();
             let mut dense: Vec<DenseQLambda> = (0..k)

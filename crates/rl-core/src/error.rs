@@ -74,7 +74,9 @@ pub enum PersistError {
         supported: u16,
     },
     /// The file holds a different kind of model than was asked for.
-    #[error("file holds a `{found}` (schema {found_schema}), expected `{expected}` (schema {expected_schema})")]
+    #[error(
+        "file holds a `{found}` (schema {found_schema}), expected `{expected}` (schema {expected_schema})"
+    )]
     WrongKind {
         /// Kind recorded in the file.
         found: String,

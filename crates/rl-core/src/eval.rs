@@ -62,7 +62,12 @@ impl EvalParams {
 }
 
 /// Resets `env` until its state is not a goal of `task`.
-pub fn non_goal_start<E, T, R>(env: &mut E, task: &T, max_attempts: usize, rng: &mut R) -> Result<E::State>
+pub fn non_goal_start<E, T, R>(
+    env: &mut E,
+    task: &T,
+    max_attempts: usize,
+    rng: &mut R,
+) -> Result<E::State>
 where
     E: Environment,
     T: Task<E::State> + ?Sized,

@@ -61,7 +61,11 @@ impl<E: Environment, T: Task<E::State>> SingleTask<E, T> {
     }
 
     /// Takes an action. Reaching the task's goal terminates the episode.
-    pub fn step<R: Rng + ?Sized>(&mut self, action: usize, rng: &mut R) -> Result<GymStep<E::State>> {
+    pub fn step<R: Rng + ?Sized>(
+        &mut self,
+        action: usize,
+        rng: &mut R,
+    ) -> Result<GymStep<E::State>> {
         if self.done {
             return Err(RlError::EpisodeOver);
         }
@@ -74,8 +78,7 @@ impl<E: Environment, T: Task<E::State>> SingleTask<E, T> {
             events: step.events,
         };
         let reward = self.task.reward(&transition);
-        let terminated =
-            step.status == EpisodeStatus::Terminated || self.task.is_goal(&step.state);
+        let terminated = step.status == EpisodeStatus::Terminated || self.task.is_goal(&step.state);
         let truncated = !terminated && step.status == EpisodeStatus::Truncated;
         self.done = terminated || truncated;
         Ok(GymStep {

@@ -33,6 +33,36 @@ pub struct Demon<T> {
 }
 
 impl<T> Demon<T> {
+    /// Scores one behaviour transition under this demon's task and applies
+    /// its off-policy update.
+    #[inline]
+    fn observe<S>(
+        &mut self,
+        step: &BehaviourStep<'_, S>,
+        transition: &Transition<'_, S>,
+    ) -> Result<()>
+    where
+        T: Task<S>,
+    {
+        let status = if self.task.is_goal(step.next_state) {
+            EpisodeStatus::Terminated
+        } else {
+            step.status
+        };
+        let exp = Experience {
+            x: step.x,
+            action: step.action,
+            reward: self.task.reward(transition),
+            x_next: step.x_next,
+            status,
+        };
+        let delta = self.learner.update(&mut self.q, &exp)?;
+        self.last_td_error = delta;
+        self.abs_td_error_sum += delta.abs();
+        self.updates += 1;
+        Ok(())
+    }
+
     /// Mean |TD error| over all updates so far (0 before the first).
     pub fn mean_abs_td_error(&self) -> f64 {
         if self.updates == 0 {
@@ -197,13 +227,53 @@ impl<T> Horde<T> {
         }
     }
 
+    /// [`observe`](Self::observe) with the demons split across the rayon
+    /// thread pool (feature `rayon`).
+    ///
+    /// Each demon's update reads only the shared transition and writes only
+    /// its own state, so the result is bit-identical to `observe` for any
+    /// number of threads, errors included.
+    #[cfg(feature = "rayon")]
+    pub fn observe_parallel<S>(&mut self, step: &BehaviourStep<'_, S>) -> Result<()>
+    where
+        T: Task<S> + Send,
+        S: Sync,
+    {
+        use rayon::prelude::*;
+        step.x.expect_dim(self.dim)?;
+        step.x_next.expect_dim(self.dim)?;
+        crate::env::check_action(step.action, self.num_actions)?;
+        let transition = Transition {
+            state: step.state,
+            action: step.action,
+            next_state: step.next_state,
+            events: step.events,
+        };
+        // Chunks amortise the fork-join cost over several demons.
+        let chunk = self
+            .demons
+            .len()
+            .div_ceil(4 * rayon::current_num_threads())
+            .max(8);
+        let errors: Vec<RlError> = self
+            .demons
+            .par_chunks_mut(chunk)
+            .filter_map(|ds| observe_all(ds, step, &transition).err())
+            .collect();
+        match errors.into_iter().next() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
     /// Scores one behaviour transition under every task and updates each
     /// task's values off policy. The TD errors are then in each demon's
     /// `last_td_error`.
     ///
-    /// All inputs are checked before any demon is updated, so an error
-    /// leaves the Horde unchanged, except for a reward or TD error that
-    /// turns out non-finite in one demon, which stops the loop there.
+    /// The shared inputs (dimensions, action) are checked before any demon is
+    /// updated, so such an error leaves the Horde unchanged. A demon whose
+    /// reward or TD error is not finite is left unchanged and its error is
+    /// returned (the first, if several), while every other demon is updated.
     pub fn observe<S>(&mut self, step: &BehaviourStep<'_, S>) -> Result<()>
     where
         T: Task<S>,
@@ -217,24 +287,23 @@ impl<T> Horde<T> {
             next_state: step.next_state,
             events: step.events,
         };
-        for d in &mut self.demons {
-            let status = if d.task.is_goal(step.next_state) {
-                EpisodeStatus::Terminated
-            } else {
-                step.status
-            };
-            let exp = Experience {
-                x: step.x,
-                action: step.action,
-                reward: d.task.reward(&transition),
-                x_next: step.x_next,
-                status,
-            };
-            let delta = d.learner.update(&mut d.q, &exp)?;
-            d.last_td_error = delta;
-            d.abs_td_error_sum += delta.abs();
-            d.updates += 1;
-        }
-        Ok(())
+        observe_all(&mut self.demons, step, &transition)
     }
+}
+
+/// Updates every demon, returning the first error: one task's bad reward
+/// must not stop the others from learning.
+fn observe_all<T: Task<S>, S>(
+    demons: &mut [Demon<T>],
+    step: &BehaviourStep<'_, S>,
+    transition: &Transition<'_, S>,
+) -> Result<()> {
+    let mut first = Ok(());
+    for d in demons {
+        let r = d.observe(step, transition);
+        if first.is_ok() {
+            first = r;
+        }
+    }
+    first
 }

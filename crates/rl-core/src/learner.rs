@@ -316,18 +316,44 @@ impl QLambdaParams {
 /// # Ok::<(), rl_core::RlError>(())
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawQLambda")]
 pub struct QLambda {
     params: QLambdaParams,
     traces: SparseTraces,
 }
 
+#[derive(Deserialize)]
+struct RawQLambda {
+    params: QLambdaParams,
+    traces: SparseTraces,
+}
+
+impl TryFrom<RawQLambda> for QLambda {
+    type Error = String;
+    fn try_from(r: RawQLambda) -> std::result::Result<Self, String> {
+        let factor = r.params.gamma.get() * r.params.lambda.get();
+        if r.traces.factor().to_bits() != factor.to_bits() {
+            return Err("traces decay at a rate other than gamma * lambda".into());
+        }
+        Ok(QLambda {
+            params: r.params,
+            traces: r.traces,
+        })
+    }
+}
+
 impl QLambda {
     /// A learner for models shaped like `q`, with empty traces.
     pub fn new(params: QLambdaParams, q: &LinearQ) -> Self {
-        QLambda {
-            params,
-            traces: SparseTraces::new(q.weights().len()),
-        }
+        let traces = SparseTraces::new(
+            q.weights().len(),
+            params.gamma.get() * params.lambda.get(),
+            params.trace_threshold.get(),
+        )
+        // Infallible: gamma lambda is in [0, 1], the threshold was checked
+        // and a LinearQ holds fewer than 2^32 weights.
+        .expect("checked parameters");
+        QLambda { params, traces }
     }
 
     /// The hyperparameters.
@@ -371,16 +397,11 @@ impl Learner for QLambda {
         }
         let step = p.step_scaling.step(p.alpha.get(), e.x.len()) * delta;
         if e.status.is_done() {
-            self.traces.apply(q.weights_mut(), step)?;
+            self.traces.apply(q.weights_mut(), step)?; // eq. 2.7
             self.traces.clear();
         } else {
             // Eq. 2.7 and 2.8 in one pass over the eligible weights.
-            self.traces.apply_and_decay(
-                q.weights_mut(),
-                step,
-                p.gamma.get() * p.lambda.get(),
-                p.trace_threshold.get(),
-            )?;
+            self.traces.apply_and_advance(q.weights_mut(), step)?;
         }
         Ok(delta)
     }

@@ -176,9 +176,8 @@ pub fn from_bytes<T: Persist>(bytes: &[u8]) -> Result<T, PersistError> {
             expected_schema: T::SCHEMA,
         });
     }
-    let (model, used): (T, usize) =
-        bincode::serde::decode_from_slice(payload, bincode_config())
-            .map_err(|e| PersistError::Decode(e.to_string()))?;
+    let (model, used): (T, usize) = bincode::serde::decode_from_slice(payload, bincode_config())
+        .map_err(|e| PersistError::Decode(e.to_string()))?;
     if used != payload.len() {
         return Err(PersistError::Decode(format!(
             "{} unused payload bytes",

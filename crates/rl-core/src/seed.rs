@@ -45,7 +45,7 @@ fn mix(mut z: u64) -> u64 {
 impl Seed {
     /// The root of a tree, from the user's seed.
     pub fn root(seed: u64) -> Self {
-        Seed(mix(seed ^ 0x5eed_0f_e0_e0_e0_e0))
+        Seed(mix(seed ^ 0x5eed_0fe0_e0e0_e0e0))
     }
 
     /// The raw 64-bit value of this node.

@@ -141,7 +141,9 @@ impl Environment for SlipperyCorridor {
             return Err(RlError::EpisodeOver);
         }
         let slipped = rng.random_bool(self.slip);
-        let mut step = self.inner.step(if slipped { 1 - action } else { action }, rng)?;
+        let mut step = self
+            .inner
+            .step(if slipped { 1 - action } else { action }, rng)?;
         if step.state + 1 == self.inner.len {
             step.status = EpisodeStatus::Terminated;
             self.done = true;

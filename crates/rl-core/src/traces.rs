@@ -5,58 +5,73 @@ use serde::{Deserialize, Serialize};
 
 const ABSENT: u32 = u32::MAX;
 
-/// Eligibility traces over a weight vector, stored sparsely.
+/// Replacing eligibility traces over a weight vector, stored sparsely.
 ///
 /// With binary features only a few weights are eligible at a time, so the
 /// non-zero traces are kept as a compact list of `(weight index, trace)`
-/// plus a position map for O(1) replacement. Decay and the weight update
-/// walk only the list, in one pass ([`apply_and_decay`](Self::apply_and_decay)).
-/// Entries that decay below a threshold are dropped, which bounds the list
-/// at about `active features x ln(threshold) / ln(gamma lambda)` entries.
+/// plus a position map for O(1) replacement. The weight update and the decay
+/// walk only the list ([`apply_and_advance`](Self::apply_and_advance)).
+/// Entries that decay below
+/// the threshold are dropped, which bounds the list at about
+/// `active features x ln(threshold) / ln(gamma lambda)` entries.
 ///
 /// ```
 /// use rl_core::traces::SparseTraces;
-/// let mut e = SparseTraces::new(10);
+/// let mut e = SparseTraces::new(10, 0.5, 0.3)?;
 /// e.replace(3)?;
-/// e.decay(0.5, 0.3);
+/// e.advance();
 /// assert_eq!(e.get(3), 0.5);
-/// e.decay(0.5, 0.3); // 0.25 < 0.3: dropped
+/// e.advance(); // 0.25 < 0.3: dropped
 /// assert!(e.is_empty());
 /// # Ok::<(), rl_core::RlError>(())
 /// ```
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(try_from = "RawTraces", into = "RawTraces")]
+#[derive(Debug, Clone)]
 pub struct SparseTraces {
+    factor: f64,
+    threshold: f64,
     /// Weight index of each non-zero trace.
     index: Vec<u32>,
     /// Its trace, parallel to `index`.
     value: Vec<f64>,
     /// Position in the list of each weight's trace, or `ABSENT`.
     position: Vec<u32>,
-}
-
-impl PartialEq for SparseTraces {
-    /// Equal when they hold the same traces, whatever the list order.
-    fn eq(&self, other: &Self) -> bool {
-        self.position.len() == other.position.len()
-            && self.len() == other.len()
-            && self.iter().all(|(i, v)| other.get(i) == v)
-    }
+    /// Scratch: list slots that expired in this step, ascending.
+    expired: Vec<u32>,
 }
 
 impl SparseTraces {
-    /// Traces for a weight vector of length `len` (below 2^32 - 1), all zero.
-    pub fn new(len: usize) -> Self {
-        SparseTraces {
+    /// Traces for a weight vector of `len` weights (below 2^32 - 1), decayed
+    /// by `factor` (gamma lambda, in [0, 1]) per step and dropped once below
+    /// `threshold` (in [0, 1)).
+    pub fn new(len: usize, factor: f64, threshold: f64) -> Result<Self> {
+        let factor = crate::params::TraceDecay::new(factor)?.get();
+        let threshold = crate::params::TraceThreshold::new(threshold)?.get();
+        if len >= ABSENT as usize {
+            return Err(crate::ParamError::OutOfRange {
+                name: "trace length",
+                range: "[0, 2^32 - 1)",
+                value: len as f64,
+            }
+            .into());
+        }
+        Ok(SparseTraces {
+            factor,
+            threshold,
             index: Vec::new(),
             value: Vec::new(),
             position: vec![ABSENT; len],
-        }
+            expired: Vec::new(),
+        })
     }
 
     /// Length of the weight vector the traces cover.
     pub fn capacity(&self) -> usize {
         self.position.len()
+    }
+
+    /// The per-step decay factor (gamma lambda).
+    pub fn factor(&self) -> f64 {
+        self.factor
     }
 
     /// Number of non-zero traces.
@@ -83,10 +98,13 @@ impl SparseTraces {
     #[inline]
     pub fn replace(&mut self, index: usize) -> Result<()> {
         let capacity = self.position.len();
-        let p = self.position.get_mut(index).ok_or(RlError::InvalidFeature {
-            index,
-            dim: capacity,
-        })?;
+        let p = self
+            .position
+            .get_mut(index)
+            .ok_or(RlError::InvalidFeature {
+                index,
+                dim: capacity,
+            })?;
         if *p == ABSENT {
             *p = self.index.len() as u32;
             self.index.push(index as u32);
@@ -97,35 +115,32 @@ impl SparseTraces {
         Ok(())
     }
 
-    /// Keeps the entries whose trace `f(weight index, trace)` returns
-    /// `Some(new trace)` for, compacting the list in order.
+    /// Moves one step forward: every trace is multiplied by the factor
+    /// (eq. 2.8), and those that fall below the threshold are dropped.
     #[inline]
-    fn retain_map(&mut self, mut f: impl FnMut(usize, f64) -> Option<f64>) {
-        let mut kept = 0;
-        for k in 0..self.index.len() {
-            let i = self.index[k];
-            match f(i as usize, self.value[k]) {
-                Some(v) => {
-                    self.index[kept] = i;
-                    self.value[kept] = v;
-                    self.position[i as usize] = kept as u32;
-                    kept += 1;
-                }
-                None => self.position[i as usize] = ABSENT,
+    pub fn advance(&mut self) {
+        // The multiply is one straight pass that notes the few entries that
+        // expire; only those are removed, by swap-remove (highest first, so
+        // no noted slot is moved before its turn), and the positions of the
+        // others are left alone. List order never matters: each weight
+        // appears once, so the weight update is order-independent.
+        let (factor, threshold) = (self.factor, self.threshold);
+        self.expired.clear();
+        for (k, v) in self.value.iter_mut().enumerate() {
+            *v *= factor;
+            if !(*v != 0.0 && *v >= threshold) {
+                self.expired.push(k as u32);
             }
         }
-        self.index.truncate(kept);
-        self.value.truncate(kept);
-    }
-
-    /// Multiplies every trace by `factor` (gamma lambda, eq. 2.8) and drops
-    /// the ones whose magnitude falls below `threshold` (or to zero).
-    #[inline]
-    pub fn decay(&mut self, factor: f64, threshold: f64) {
-        self.retain_map(|_, v| {
-            let v = v * factor;
-            (v.abs() >= threshold && v != 0.0).then_some(v)
-        });
+        while let Some(k) = self.expired.pop() {
+            let k = k as usize;
+            self.position[self.index[k] as usize] = ABSENT;
+            self.index.swap_remove(k);
+            self.value.swap_remove(k);
+            if let Some(&moved) = self.index.get(k) {
+                self.position[moved as usize] = k as u32;
+            }
+        }
     }
 
     fn check_len(&self, weights: &[f64]) -> Result<()> {
@@ -151,22 +166,12 @@ impl SparseTraces {
         Ok(())
     }
 
-    /// `w += step * e`, then `e *= factor` dropping entries below
-    /// `threshold`: eq. 2.7 and 2.8 in a single pass over the list.
+    /// [`apply`](Self::apply) then [`advance`](Self::advance): eq. 2.7 and
+    /// 2.8 together.
     #[inline]
-    pub fn apply_and_decay(
-        &mut self,
-        weights: &mut [f64],
-        step: f64,
-        factor: f64,
-        threshold: f64,
-    ) -> Result<()> {
-        self.check_len(weights)?;
-        self.retain_map(|i, v| {
-            weights[i] += step * v;
-            let v = v * factor;
-            (v.abs() >= threshold && v != 0.0).then_some(v)
-        });
+    pub fn apply_and_advance(&mut self, weights: &mut [f64], step: f64) -> Result<()> {
+        self.apply(weights, step)?;
+        self.advance();
         Ok(())
     }
 
@@ -181,7 +186,6 @@ impl SparseTraces {
     }
 
     /// The non-zero traces as `(weight index, trace)`.
-    #[inline]
     pub fn iter(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
         self.index
             .iter()
@@ -190,43 +194,60 @@ impl SparseTraces {
     }
 }
 
-/// The serialised form: the weight-vector length and the non-zero entries.
-/// Checked on the way in: indices in range and distinct, traces finite and
-/// non-zero.
-#[derive(Serialize, Deserialize)]
-struct RawTraces {
-    len: u64,
-    entries: Vec<(u32, f64)>,
-}
-
-impl From<SparseTraces> for RawTraces {
-    fn from(t: SparseTraces) -> Self {
-        RawTraces {
-            len: t.position.len() as u64,
-            entries: t.index.into_iter().zip(t.value).collect(),
-        }
+impl PartialEq for SparseTraces {
+    /// Equal when they decay alike and hold the same traces, in any order.
+    fn eq(&self, other: &Self) -> bool {
+        self.factor.to_bits() == other.factor.to_bits()
+            && self.threshold.to_bits() == other.threshold.to_bits()
+            && self.position.len() == other.position.len()
+            && self.len() == other.len()
+            && self
+                .iter()
+                .all(|(i, v)| other.get(i).to_bits() == v.to_bits())
     }
 }
 
-impl TryFrom<RawTraces> for SparseTraces {
-    type Error = String;
+/// The serialised form: parameters and the non-zero traces.
+#[derive(Serialize, Deserialize)]
+struct RawTraces {
+    len: u64,
+    factor: f64,
+    threshold: f64,
+    entries: Vec<(u32, f64)>,
+}
 
-    fn try_from(raw: RawTraces) -> std::result::Result<Self, String> {
-        let len = usize::try_from(raw.len)
-            .ok()
-            .filter(|&l| l < ABSENT as usize)
-            .ok_or("trace length too large")?;
-        if raw.entries.len() > len {
-            return Err("more trace entries than weights".into());
+impl Serialize for SparseTraces {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        RawTraces {
+            len: self.position.len() as u64,
+            factor: self.factor,
+            threshold: self.threshold,
+            entries: self.iter().map(|(i, v)| (i as u32, v)).collect(),
         }
-        let mut t = SparseTraces::new(len);
+        .serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for SparseTraces {
+    /// Checked on the way in: parameters in range, indices in range and
+    /// distinct, traces in [threshold, 1] and non-zero.
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        use serde::de::Error;
+        let raw = RawTraces::deserialize(d)?;
+        let len = usize::try_from(raw.len).map_err(D::Error::custom)?;
+        if raw.entries.len() > len {
+            return Err(D::Error::custom("more trace entries than weights"));
+        }
+        let mut t = SparseTraces::new(len, raw.factor, raw.threshold).map_err(D::Error::custom)?;
         for (i, v) in raw.entries {
-            if !v.is_finite() || v == 0.0 {
-                return Err(format!("trace of weight {i} is {v}"));
+            if !(v > 0.0 && v <= 1.0 && v >= t.threshold) {
+                return Err(D::Error::custom(format!("trace of weight {i} is {v}")));
             }
             match t.position.get(i as usize) {
-                None => return Err(format!("trace index {i} out of range")),
-                Some(&p) if p != ABSENT => return Err(format!("trace index {i} listed twice")),
+                None => return Err(D::Error::custom(format!("trace index {i} out of range"))),
+                Some(&p) if p != ABSENT => {
+                    return Err(D::Error::custom(format!("trace index {i} listed twice")));
+                }
                 Some(_) => {}
             }
             t.position[i as usize] = t.index.len() as u32;

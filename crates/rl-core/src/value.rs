@@ -4,6 +4,9 @@ use crate::error::{DimensionError, ParamError, Result, RlError};
 use crate::features::ActiveFeatures;
 use serde::{Deserialize, Serialize};
 
+/// Action counts up to this use a stack accumulator for `max_a Q(s, a)`.
+const SMALL_ACTIONS: usize = 16;
+
 /// `Q(s, a) = sum of w[a][i] over the active features i of s` (eq. 2.9).
 ///
 /// One weight per (feature, action) pair, stored feature-major in one flat
@@ -86,10 +89,13 @@ impl LinearQ {
     fn check_shape(num_actions: usize, dim: usize) -> Result<()> {
         crate::params::nonzero("num_actions", num_actions)?;
         crate::params::nonzero("feature dimension", dim)?;
-        if num_actions.checked_mul(dim).is_none_or(|n| n > u32::MAX as usize) {
+        if num_actions
+            .checked_mul(dim)
+            .is_none_or(|n| n >= u32::MAX as usize)
+        {
             return Err(ParamError::OutOfRange {
                 name: "num_actions * dim",
-                range: "[1, 2^32)",
+                range: "[1, 2^32 - 1)",
                 value: num_actions as f64 * dim as f64,
             }
             .into());
@@ -215,14 +221,21 @@ impl LinearQ {
 
     #[inline]
     pub(crate) fn max_q_unchecked(&self, x: &ActiveFeatures) -> f64 {
-        // Small action sets (the thesis's have 2-9) fit on the stack.
-        let mut buf = [0.0f64; 16];
-        if self.num_actions <= buf.len() {
-            let out = &mut buf[..self.num_actions];
-            self.q_values_unchecked(x, out);
-            out.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        let n = self.num_actions;
+        if n <= SMALL_ACTIONS {
+            // The thesis's action sets (2-9 actions) fit a fixed-size
+            // accumulator, which the compiler keeps in registers.
+            let mut acc = [0.0f64; SMALL_ACTIONS];
+            for &i in x.indices() {
+                let base = i as usize * n;
+                let row = &self.weights[base..base + n];
+                for (a, w) in acc.iter_mut().zip(row) {
+                    *a += w;
+                }
+            }
+            acc[..n].iter().copied().fold(f64::NEG_INFINITY, f64::max)
         } else {
-            (0..self.num_actions)
+            (0..n)
                 .map(|a| self.q_unchecked(x, a))
                 .fold(f64::NEG_INFINITY, f64::max)
         }

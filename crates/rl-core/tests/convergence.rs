@@ -31,8 +31,8 @@ fn q_star() -> Vec<[f64; 2]> {
     let mut q = vec![[0.0f64; 2]; LEN];
     for _ in 0..10_000 {
         let mut next_q = q.clone();
-        for s in 0..GOAL {
-            for a in 0..2 {
+        for (s, row) in next_q.iter_mut().enumerate().take(GOAL) {
+            for (a, value) in row.iter_mut().enumerate() {
                 env = env.with_start(s);
                 env.reset(&mut rng);
                 let step = env.step(a, &mut rng).unwrap();
@@ -47,7 +47,7 @@ fn q_star() -> Vec<[f64; 2]> {
                 } else {
                     GAMMA * q[step.state][0].max(q[step.state][1])
                 };
-                next_q[s][a] = r + boot;
+                *value = r + boot;
             }
         }
         let delta: f64 = q
@@ -76,7 +76,9 @@ fn max_error<L: Learner>(mut learner: L, episodes: usize, seed: u64) -> f64 {
         let mut s = rl_core::eval::non_goal_start(&mut env, &t, 100, &mut rng).unwrap();
         loop {
             let x = features.features(&s).unwrap();
-            let a = behaviour.select(&q.q_values(&x).unwrap(), &mut rng).unwrap();
+            let a = behaviour
+                .select(&q.q_values(&x).unwrap(), &mut rng)
+                .unwrap();
             let step = env.step(a, &mut rng).unwrap();
             let reward = t.reward(&Transition {
                 state: &s,

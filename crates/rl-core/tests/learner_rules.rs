@@ -127,7 +127,10 @@ fn bad_input_is_a_typed_error_and_changes_nothing() {
         Err(RlError::Dimension(_))
     ));
     assert!(matches!(
-        ql.update(&mut q, &exp(&x, 0, f64::INFINITY, &x, EpisodeStatus::Running)),
+        ql.update(
+            &mut q,
+            &exp(&x, 0, f64::INFINITY, &x, EpisodeStatus::Running)
+        ),
         Err(RlError::NonFinite { .. })
     ));
     assert_eq!(q, before);
@@ -136,7 +139,12 @@ fn bad_input_is_a_typed_error_and_changes_nothing() {
     assert!(LinearQ::from_weights(1, 2, vec![0.0]).is_err());
     assert!(LinearQ::zeros(0, 2).is_err());
     assert!(QLearning::new(0.0, 0.9).is_err());
-    assert!(QLambdaParams::new(0.3, 0.9, 0.9).unwrap().trace_threshold(1.0).is_err());
+    assert!(
+        QLambdaParams::new(0.3, 0.9, 0.9)
+            .unwrap()
+            .trace_threshold(1.0)
+            .is_err()
+    );
     assert!(EvalParams::new(0, 100).is_err());
     assert!(TimeLimit::new(Corridor::new(3).unwrap(), 0).is_err());
     assert!(matches!(
@@ -155,10 +163,15 @@ fn horde_task_reaching_its_goal_is_terminal_while_behaviour_goes_on() {
     let params = QLambdaParams::new(0.5, 0.9, 0.9).unwrap();
     // Prior values so that a bootstrap would be visible.
     let prior = LinearQ::from_weights(2, dim, vec![7.0; 2 * dim]).unwrap();
-    let reaches = horde.add_with_values(goal_at(2), prior.clone(), params).unwrap();
+    let reaches = horde
+        .add_with_values(goal_at(2), prior.clone(), params)
+        .unwrap();
     let other = horde.add_with_values(goal_at(4), prior, params).unwrap();
     let (s, s2) = (1usize, 2usize);
-    let (x, x2) = (features.features(&s).unwrap(), features.features(&s2).unwrap());
+    let (x, x2) = (
+        features.features(&s).unwrap(),
+        features.features(&s2).unwrap(),
+    );
     horde
         .observe(&BehaviourStep {
             state: &s,
@@ -174,7 +187,10 @@ fn horde_task_reaching_its_goal_is_terminal_while_behaviour_goes_on() {
     assert_eq!(horde.demon(reaches).unwrap().last_td_error, 100.0 - 7.0);
     assert!(horde.demon(reaches).unwrap().learner.traces().is_empty());
     // The other task bootstraps and keeps its trace.
-    assert_eq!(horde.demon(other).unwrap().last_td_error, -10.0 + 0.9 * 7.0 - 7.0);
+    assert_eq!(
+        horde.demon(other).unwrap().last_td_error,
+        -10.0 + 0.9 * 7.0 - 7.0
+    );
     assert!(!horde.demon(other).unwrap().learner.traces().is_empty());
     assert!(horde.demon(9).is_err());
 }
@@ -296,4 +312,47 @@ fn evaluation_does_not_stop_at_the_goal() {
     )
     .unwrap();
     assert_eq!(steps, Some(2));
+}
+
+#[cfg(feature = "rayon")]
+#[test]
+fn parallel_horde_is_bit_identical_to_sequential() {
+    let dim = 40;
+    let features = Tabular::new(dim).unwrap();
+    let goal_at = |g: usize| GoalTask::new(move |s: &usize| *s == g, GoalRewards::NAVIGATION);
+    let params = QLambdaParams::new(0.3, 0.9, 0.9).unwrap().watkins(true);
+    let mut seq = Horde::new(2, dim).unwrap();
+    for g in 0..dim {
+        seq.add(goal_at(g), params).unwrap();
+    }
+    let mut par = seq.clone();
+    let mut env = Corridor::new(dim).unwrap();
+    let policy = EpsilonGreedy::new(0.5).unwrap();
+    let mut rng = Seed::root(21).rng();
+    let mut s = env.reset(&mut rng);
+    for _ in 0..3000 {
+        let x = features.features(&s).unwrap();
+        let a = policy
+            .select(&seq.demon(7).unwrap().q.q_values(&x).unwrap(), &mut rng)
+            .unwrap();
+        let step = env.step(a, &mut rng).unwrap();
+        let x2 = features.features(&step.state).unwrap();
+        let b = BehaviourStep {
+            state: &s,
+            x: &x,
+            action: a,
+            next_state: &step.state,
+            x_next: &x2,
+            events: step.events,
+            status: EpisodeStatus::Running,
+        };
+        seq.observe(&b).unwrap();
+        par.observe_parallel(&b).unwrap();
+        s = step.state;
+    }
+    for (a, b) in seq.demons().iter().zip(par.demons()) {
+        let bits = |q: &LinearQ| q.weights().iter().map(|w| w.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&a.q), bits(&b.q));
+        assert_eq!(a.learner, b.learner);
+    }
 }

@@ -1,8 +1,8 @@
 //! Saving and loading through the file system.
 
+use rl_core::PersistError;
 use rl_core::persist::{self, Persist};
 use rl_core::prelude::*;
-use rl_core::PersistError;
 use serde::{Deserialize, Serialize};
 
 /// A serialisable task, so a whole Horde can be saved.
@@ -31,7 +31,10 @@ fn trained_horde() -> Horde<CellGoal> {
     for t in 0..333 {
         let a = (t * 7 / 3) % 2;
         let step = env.step(a, &mut rng).unwrap();
-        let (x, x2) = (features.features(&s).unwrap(), features.features(&step.state).unwrap());
+        let (x, x2) = (
+            features.features(&s).unwrap(),
+            features.features(&step.state).unwrap(),
+        );
         horde
             .observe(&BehaviourStep {
                 state: &s,
@@ -59,7 +62,10 @@ fn a_horde_mid_episode_round_trips_through_a_file() {
     // Traces are saved too, so learning resumes exactly.
     assert!(back.demons().iter().any(|d| !d.learner.traces().is_empty()));
     // No temporary file is left behind.
-    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names.len(), 1, "{names:?}");
 }
 
@@ -72,16 +78,25 @@ fn truncated_and_corrupted_files_are_errors() {
     let bytes = std::fs::read(&path).unwrap();
 
     std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
-    assert!(matches!(persist::load::<LinearQ>(&path), Err(PersistError::Truncated { .. })));
+    assert!(matches!(
+        persist::load::<LinearQ>(&path),
+        Err(PersistError::Truncated { .. })
+    ));
 
     let mut bad = bytes.clone();
     let last = bad.len() - 10;
     bad[last] ^= 1;
     std::fs::write(&path, &bad).unwrap();
-    assert!(matches!(persist::load::<LinearQ>(&path), Err(PersistError::Checksum { .. })));
+    assert!(matches!(
+        persist::load::<LinearQ>(&path),
+        Err(PersistError::Checksum { .. })
+    ));
 
     std::fs::write(&path, b"hello").unwrap();
-    assert!(matches!(persist::load::<LinearQ>(&path), Err(PersistError::BadMagic)));
+    assert!(matches!(
+        persist::load::<LinearQ>(&path),
+        Err(PersistError::BadMagic)
+    ));
 
     assert!(matches!(
         persist::load::<LinearQ>(dir.path().join("missing")),
@@ -118,12 +133,18 @@ fn a_valid_checksum_cannot_smuggle_in_an_invalid_model() {
         weights: vec![1.0, f64::NAN],
     };
     let bytes = persist::to_bytes(&raw).unwrap();
-    assert!(matches!(persist::from_bytes::<LinearQ>(&bytes), Err(PersistError::Decode(_))));
+    assert!(matches!(
+        persist::from_bytes::<LinearQ>(&bytes),
+        Err(PersistError::Decode(_))
+    ));
     let raw = Raw {
         num_actions: 2,
         dim: 2,
         weights: vec![1.0],
     };
     let bytes = persist::to_bytes(&raw).unwrap();
-    assert!(matches!(persist::from_bytes::<LinearQ>(&bytes), Err(PersistError::Decode(_))));
+    assert!(matches!(
+        persist::from_bytes::<LinearQ>(&bytes),
+        Err(PersistError::Decode(_))
+    ));
 }

@@ -153,16 +153,39 @@ proptest! {
     }
 
     #[test]
-    fn prop_traces_stay_consistent_and_bounded(
-        ops in proptest::collection::vec((0usize..50, any::<bool>()), 1..300),
+    fn prop_lazy_traces_equal_eagerly_decayed_traces(
+        ops in proptest::collection::vec((0usize..50, 0u8..4), 1..400),
+        factor in prop_oneof![0.0..=1.0f64, Just(0.81), Just(1.0), Just(0.0)],
+        threshold in prop_oneof![0.0..0.5f64, Just(1e-4), Just(0.0)],
     ) {
-        let mut e = rl_core::traces::SparseTraces::new(50);
-        for (i, decay) in ops {
-            e.replace(i).unwrap();
-            if decay { e.decay(0.81, 1e-3); }
-            let listed: Vec<_> = e.iter().collect();
-            prop_assert!(listed.iter().all(|&(_, v)| v > 0.0 && v <= 1.0));
-            prop_assert_eq!(listed.len(), (0..50).filter(|&j| e.get(j) != 0.0).count());
+        // Reference: a dense trace vector multiplied by the factor every
+        // step and zeroed below the threshold, as eq. 2.8 reads.
+        let mut dense = vec![0.0f64; 50];
+        let mut e = rl_core::traces::SparseTraces::new(50, factor, threshold).unwrap();
+        let mut w = vec![0.0f64; 50];
+        let mut w_ref = vec![0.0f64; 50];
+        for (i, op) in ops {
+            match op {
+                0 => { e.clear(); dense.fill(0.0); }
+                1 | 2 => { e.replace(i).unwrap(); dense[i] = 1.0; }
+                _ => {
+                    e.apply(&mut w, 0.5).unwrap();
+                    for (wr, d) in w_ref.iter_mut().zip(&dense) { if *d != 0.0 { *wr += 0.5 * d; } }
+                    e.advance();
+                    for d in dense.iter_mut() {
+                        *d *= factor;
+                        if *d == 0.0 || d.abs() < threshold { *d = 0.0; }
+                    }
+                }
+            }
+            for (j, d) in dense.iter().enumerate() {
+                prop_assert_eq!(e.get(j).to_bits(), d.to_bits(), "weight {}", j);
+            }
+            prop_assert_eq!(e.len(), dense.iter().filter(|&&d| d != 0.0).count());
+            prop_assert!(e.iter().all(|(_, v)| v > 0.0 && v <= 1.0));
+        }
+        for (a, b) in w.iter().zip(&w_ref) {
+            prop_assert_eq!(a.to_bits(), b.to_bits());
         }
         // Round-trips through the checked deserialiser.
         let cfg = bincode::config::standard();

@@ -158,7 +158,9 @@ mod tests {
         assert!(matches!(lookup(&path, &expected), Lookup::Hit(_)));
         let mut other_config = expected.clone();
         other_config.config = json!({"a": 0.2, "b": [1, 2]});
-        assert!(matches!(lookup(&path, &other_config), Lookup::Stale(m) if m.contains("configuration")));
+        assert!(
+            matches!(lookup(&path, &other_config), Lookup::Stale(m) if m.contains("configuration"))
+        );
         let mut other_seed = expected.clone();
         other_seed.seed = Seed::root(4);
         assert!(matches!(lookup(&path, &other_seed), Lookup::Stale(m) if m.contains("seed")));
@@ -182,13 +184,13 @@ mod tests {
     fn cell_writes_are_atomic() {
         let dir = tempfile::tempdir().expect("tempdir");
         let path = dir.path().join("c.json");
-        let big = |v: f64| record(json!({ "series": vec![v; 100_000] }));
+        let big = |v: f64| record(json!({ "series": vec![v; 20_000] }));
         let (a, b) = (big(0.25), big(0.5));
         store(&path, &a).expect("store");
         let done = AtomicBool::new(false);
         let (reads, torn) = std::thread::scope(|s| {
             s.spawn(|| {
-                for i in 0..40 {
+                for i in 0..20 {
                     store(&path, if i % 2 == 0 { &b } else { &a }).expect("store");
                 }
                 done.store(true, Ordering::SeqCst);

@@ -3,7 +3,6 @@
 use std::num::NonZeroUsize;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -54,7 +53,12 @@ impl RunStats {
 
 /// The cells of `targets` in `mode`, with seeds derived from `root_seed`
 /// and files under `out`. Rejects invalid or duplicate cell ids.
-pub fn plan<'a>(targets: &[&'a dyn Target], mode: Mode, root_seed: u64, out: &Path) -> Result<Vec<PlannedCell<'a>>, Error> {
+pub fn plan<'a>(
+    targets: &[&'a dyn Target],
+    mode: Mode,
+    root_seed: u64,
+    out: &Path,
+) -> Result<Vec<PlannedCell<'a>>, Error> {
     let mut planned = Vec::new();
     for &target in targets {
         let specs = target.cells(mode)?;
@@ -93,7 +97,11 @@ pub fn plan<'a>(targets: &[&'a dyn Target], mode: Mode, root_seed: u64, out: &Pa
 /// Every cell is attempted; each finished one is stored as soon as it is
 /// done, so a failure or a kill loses only the cells in flight. If any cell
 /// failed, the first failure (in plan order) is returned.
-pub fn run(plan: &[PlannedCell<'_>], jobs: NonZeroUsize, quiet: bool) -> Result<(Vec<CellRecord>, RunStats), Error> {
+pub fn run(
+    plan: &[PlannedCell<'_>],
+    jobs: NonZeroUsize,
+    quiet: bool,
+) -> Result<(Vec<CellRecord>, RunStats), Error> {
     let mut stats = RunStats::default();
     let mut slots: Vec<Option<CellRecord>> = Vec::with_capacity(plan.len());
     let mut todo = Vec::new();
@@ -107,19 +115,35 @@ pub fn run(plan: &[PlannedCell<'_>], jobs: NonZeroUsize, quiet: bool) -> Result<
             }
             Lookup::Missing => stats.computed.push(name),
             Lookup::Stale(why) => {
-                note(quiet, &format!("recomputing {name}: cached cell has a {why}"));
+                note(
+                    quiet,
+                    &format!("recomputing {name}: cached cell has a {why}"),
+                );
                 stats.stale.push(name);
             }
             Lookup::Corrupt(why) => {
-                note(quiet, &format!("recomputing {name}: cached cell {} {why}", cell.path.display()));
+                note(
+                    quiet,
+                    &format!(
+                        "recomputing {name}: cached cell {} {why}",
+                        cell.path.display()
+                    ),
+                );
                 stats.corrupt.push(name);
             }
         }
         slots.push(None);
         todo.push(i);
     }
-    if !quiet && !stats.reused.is_empty() {
-        note(quiet, &format!("{} of {} cells reused from the cache", stats.reused.len(), plan.len()));
+    if !stats.reused.is_empty() {
+        note(
+            quiet,
+            &format!(
+                "{} of {} cells reused from the cache",
+                stats.reused.len(),
+                plan.len()
+            ),
+        );
     }
 
     let bar = progress_bar(todo.len(), quiet);
@@ -127,40 +151,35 @@ pub fn run(plan: &[PlannedCell<'_>], jobs: NonZeroUsize, quiet: bool) -> Result<
         .num_threads(jobs.get())
         .thread_name(|i| format!("cell-worker-{i}"))
         .build()?;
-    let failures = Mutex::new(Vec::new());
-    let results: Vec<(usize, Option<CellRecord>)> = pool.install(|| {
+    let results: Vec<(usize, Result<CellRecord, Error>)> = pool.install(|| {
         todo.par_iter()
             .map(|&i| {
                 let result = compute(&plan[i]);
                 bar.inc(1);
-                match result {
-                    Ok(record) => (i, Some(record)),
-                    Err(e) => {
-                        bar.suspend(|| note(quiet, &format!("error: {e}")));
-                        if let Ok(mut f) = failures.lock() {
-                            f.push((i, e));
-                        }
-                        (i, None)
-                    }
+                if let Err(e) = &result {
+                    bar.suspend(|| note(quiet, &format!("error: {}", e.chain())));
                 }
+                (i, result)
             })
             .collect()
     });
     bar.finish_and_clear();
 
-    let mut failures = failures.into_inner().unwrap_or_else(|poisoned| poisoned.into_inner());
-    if !failures.is_empty() {
-        failures.sort_by_key(|(i, _)| *i);
-        let failed = failures.len();
-        let first = failures.swap_remove(0).1;
-        return Err(Error::CellsFailed {
-            failed,
-            total: todo.len(),
-            first: Box::new(first),
-        });
+    // `results` is in plan order, so the first failure is the first in plan
+    // order whatever the scheduling.
+    let mut failures = Vec::new();
+    for (i, result) in results {
+        match result {
+            Ok(record) => slots[i] = Some(record),
+            Err(e) => failures.push(e),
+        }
     }
-    for (i, record) in results {
-        slots[i] = record;
+    if !failures.is_empty() {
+        return Err(Error::CellsFailed {
+            failed: failures.len(),
+            total: todo.len(),
+            first: Box::new(failures.swap_remove(0)),
+        });
     }
     let finished = slots.into_iter().flatten().collect::<Vec<_>>();
     debug_assert_eq!(finished.len(), plan.len());
@@ -173,7 +192,9 @@ fn compute(cell: &PlannedCell<'_>) -> Result<CellRecord, Error> {
         id: cell.record.cell.clone(),
         config: cell.record.config.clone(),
     };
-    let outcome = catch_unwind(AssertUnwindSafe(|| cell.target.run_cell(&spec, cell.record.seed)));
+    let outcome = catch_unwind(AssertUnwindSafe(|| {
+        cell.target.run_cell(&spec, cell.record.seed)
+    }));
     let output = match outcome {
         Ok(result) => result?,
         Err(payload) => {

@@ -20,6 +20,7 @@
 pub mod cache;
 pub mod cells;
 pub mod figure;
+pub mod format;
 pub mod report;
 pub mod table;
 pub mod target;
@@ -31,7 +32,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub use cells::RunStats;
-pub use report::{Claim, MdTable, ReportSection, Verdict};
+pub use report::{Claim, FigureRef, MdTable, ReportSection, Verdict};
 pub use target::{CellOutput, CellSpec, Target};
 
 use crate::Error;
@@ -68,7 +69,8 @@ impl fmt::Display for Mode {
 pub struct Options {
     /// Quick or full run counts.
     pub mode: Mode,
-    /// Target ids to run; empty means all of the registry.
+    /// Target ids to run; empty means all of the registry. The report
+    /// covers the selected targets only.
     pub only: Vec<String>,
     /// Worker threads.
     pub jobs: NonZeroUsize,
@@ -98,7 +100,10 @@ pub struct Outcome {
 /// The targets of `registry` that `only` selects, in registry order.
 ///
 /// Fails on an id that is not in the registry.
-pub fn select<'a>(registry: &'a [Box<dyn Target>], only: &[String]) -> Result<Vec<&'a dyn Target>, Error> {
+pub fn select<'a>(
+    registry: &'a [Box<dyn Target>],
+    only: &[String],
+) -> Result<Vec<&'a dyn Target>, Error> {
     for id in only {
         if !registry.iter().any(|t| t.id() == id) {
             let known: Vec<&str> = registry.iter().map(|t| t.id()).collect();
@@ -119,6 +124,7 @@ pub fn select<'a>(registry: &'a [Box<dyn Target>], only: &[String]) -> Result<Ve
 /// per-target outputs and the report.
 pub fn run(registry: &[Box<dyn Target>], options: &Options) -> Result<Outcome, Error> {
     let targets = select(registry, &options.only)?;
+    create_dir(&options.out)?;
     let plan = cells::plan(&targets, options.mode, options.seed, &options.out)?;
     let (finished, stats) = cells::run(&plan, options.jobs, options.quiet)?;
 
@@ -127,7 +133,15 @@ pub fn run(registry: &[Box<dyn Target>], options: &Options) -> Result<Outcome, E
         let cells: Vec<(CellSpec, CellOutput)> = finished
             .iter()
             .filter(|c| c.target == target.id())
-            .map(|c| (CellSpec { id: c.cell.clone(), config: c.config.clone() }, c.output.clone()))
+            .map(|c| {
+                (
+                    CellSpec {
+                        id: c.cell.clone(),
+                        config: c.config.clone(),
+                    },
+                    c.output.clone(),
+                )
+            })
             .collect();
         let dir = options.out.join(target.id());
         create_dir(&dir)?;

@@ -1,7 +1,7 @@
 //! Numeric tables (named columns of numbers) written as CSV and JSON.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::Serialize;
 
@@ -24,11 +24,16 @@ impl Table {
     pub fn from_columns(columns: &[(&str, &[f64])]) -> Result<Self, String> {
         let len = columns.first().map_or(0, |(_, v)| v.len());
         if let Some((name, v)) = columns.iter().find(|(_, v)| v.len() != len) {
-            return Err(format!("column {name} has {} values, expected {len}", v.len()));
+            return Err(format!(
+                "column {name} has {} values, expected {len}",
+                v.len()
+            ));
         }
         Ok(Table {
             columns: columns.iter().map(|(n, _)| n.to_string()).collect(),
-            rows: (0..len).map(|i| columns.iter().map(|(_, v)| v[i]).collect()).collect(),
+            rows: (0..len)
+                .map(|i| columns.iter().map(|(_, v)| v[i]).collect())
+                .collect(),
         })
     }
 
@@ -65,11 +70,6 @@ impl Table {
     }
 }
 
-/// `dir/name` as a path, for callers that collect written files.
-pub fn in_dir(dir: &Path, name: &str) -> PathBuf {
-    dir.join(name)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,7 +78,8 @@ mod tests {
     fn csv_and_json() {
         let t = Table::from_columns(&[("n", &[1.0, 2.0]), ("e", &[0.1, 1e-20])]).expect("table");
         assert_eq!(t.to_csv(), "n,e\n1.0,0.1\n2.0,1e-20\n");
-        let json: serde_json::Value = serde_json::from_slice(&t.to_json().expect("json")).expect("parse");
+        let json: serde_json::Value =
+            serde_json::from_slice(&t.to_json().expect("json")).expect("parse");
         assert_eq!(json["columns"][1], "e");
         assert_eq!(json["rows"][1][1], 1e-20);
     }

@@ -67,7 +67,12 @@ pub trait Target: Sync {
     /// [`Target::cells`]), writing series and figures into `out_dir`
     /// (`<out>/<id>/`, already created). Must be deterministic: the same
     /// cells give byte-identical files and section.
-    fn report(&self, mode: Mode, cells: &[(CellSpec, CellOutput)], out_dir: &Path) -> Result<ReportSection, Error>;
+    fn report(
+        &self,
+        mode: Mode,
+        cells: &[(CellSpec, CellOutput)],
+        out_dir: &Path,
+    ) -> Result<ReportSection, Error>;
 }
 
 /// Serialises `value` to JSON; `what` names it in the error.
@@ -112,10 +117,22 @@ mod tests {
 
     #[test]
     fn cell_seed_is_the_documented_path() {
-        assert_eq!(cell_seed(5, "F5.2", "gt=0.3"), Seed::root(5).child("F5.2").child("gt=0.3"));
-        assert_ne!(cell_seed(5, "F5.2", "gt=0.3"), cell_seed(6, "F5.2", "gt=0.3"));
-        assert_ne!(cell_seed(5, "F5.2", "gt=0.3"), cell_seed(5, "F5.3", "gt=0.3"));
-        assert_ne!(cell_seed(5, "F5.2", "gt=0.3"), cell_seed(5, "F5.2", "gt=0.5"));
+        assert_eq!(
+            cell_seed(5, "F5.2", "gt=0.3"),
+            Seed::root(5).child("F5.2").child("gt=0.3")
+        );
+        assert_ne!(
+            cell_seed(5, "F5.2", "gt=0.3"),
+            cell_seed(6, "F5.2", "gt=0.3")
+        );
+        assert_ne!(
+            cell_seed(5, "F5.2", "gt=0.3"),
+            cell_seed(5, "F5.3", "gt=0.3")
+        );
+        assert_ne!(
+            cell_seed(5, "F5.2", "gt=0.3"),
+            cell_seed(5, "F5.2", "gt=0.5")
+        );
     }
 
     #[test]
@@ -123,7 +140,17 @@ mod tests {
         for ok in ["gt=0.3", "eps-0.1_run+3", "a"] {
             assert_eq!(validate_cell_id(ok), Ok(()), "{ok}");
         }
-        for bad in ["", ".", "..", ".hidden", "a/b", "a\\b", "a b", "é", &"x".repeat(101)] {
+        for bad in [
+            "",
+            ".",
+            "..",
+            ".hidden",
+            "a/b",
+            "a\\b",
+            "a b",
+            "é",
+            &"x".repeat(101),
+        ] {
             assert!(validate_cell_id(bad).is_err(), "{bad:?} accepted");
         }
     }

@@ -1,0 +1,36 @@
+//! The registry of reproduction targets (DESIGN.md, section 6), one module
+//! per target, named after its id.
+
+pub mod f5_2;
+
+use crate::reproduce::Target;
+
+/// Every target, in report order.
+pub fn registry() -> Vec<Box<dyn Target>> {
+    vec![Box::new(f5_2::SomGrowthBound)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reproduce::{Mode, target::validate_cell_id};
+
+    #[test]
+    fn ids_are_unique_and_cells_valid() {
+        let registry = registry();
+        let mut ids: Vec<&str> = registry.iter().map(|t| t.id()).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        assert_eq!(ids.len(), registry.len(), "duplicate target id");
+        for t in &registry {
+            assert!(!t.title().is_empty());
+            for mode in [Mode::Quick, Mode::Full] {
+                let cells = t.cells(mode).expect("cells");
+                assert!(!cells.is_empty(), "{} has no cells", t.id());
+                for c in &cells {
+                    assert_eq!(validate_cell_id(&c.id), Ok(()), "{}/{}", t.id(), c.id);
+                }
+            }
+        }
+    }
+}
