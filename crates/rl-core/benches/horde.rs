@@ -171,6 +171,38 @@ fn bench(c: &mut Criterion) {
                 })
             });
         }
+        if k == 100 {
+            // The same at a coarser trace cut-off (entries live 22 steps
+            // instead of 44), to show how the cost follows the trace length.
+            let coarse = params().trace_threshold(1e-2).unwrap();
+            let mut horde = Horde::new(ACTIONS, DIM).unwrap();
+            for t in 0..k {
+                horde.add(Cell((t * 7919) % 10_000), coarse).unwrap();
+            }
+            let mut t = 0;
+            group.bench_with_input(
+                BenchmarkId::new("sparse_traces_cutoff_1e-2", k),
+                &k,
+                |b, _| {
+                    b.iter(|| {
+                        let (s, x, a) = &stream[t % STREAM];
+                        let (s2, x2, _) = &stream[t % STREAM + 1];
+                        horde
+                            .observe(&BehaviourStep {
+                                state: s,
+                                x,
+                                action: *a,
+                                next_state: s2,
+                                x_next: x2,
+                                events: Events::NONE,
+                                status: EpisodeStatus::Running,
+                            })
+                            .unwrap();
+                        t += 1;
+                    })
+                },
+            );
+        }
         if k <= 100 {
             let tasks: Vec<Cell> = (0..k).map(|t| Cell((t * 7919) % 10_000)).collect();
             let mut dense: Vec<DenseQLambda> = (0..k)

@@ -155,7 +155,7 @@ pub fn run(registry: &[Box<dyn Target>], options: &Options) -> Result<Outcome, E
     };
     let report_md = options.out.join("report.md");
     let report_json = options.out.join("report.json");
-    let markdown = report::render_markdown(&header, &sections);
+    let markdown = report::render_markdown(&header, &sections, report::Links::Relative);
     write_file(&report_md, markdown.as_bytes())?;
     let json = report::render_json(&header, &sections)?;
     write_file(&report_json, &json)?;
@@ -163,7 +163,10 @@ pub fn run(registry: &[Box<dyn Target>], options: &Options) -> Result<Outcome, E
         if let Some(parent) = summary.parent().filter(|p| !p.as_os_str().is_empty()) {
             create_dir(parent)?;
         }
-        write_file(summary, markdown.as_bytes())?;
+        let out = options.out.to_string_lossy();
+        let detached =
+            report::render_markdown(&header, &sections, report::Links::Detached { out: &out });
+        write_file(summary, detached.as_bytes())?;
     }
     Ok(Outcome {
         report_md,
