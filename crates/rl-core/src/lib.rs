@@ -4,7 +4,7 @@
 //! implementation of *Towards Experience-Efficient Reinforcement Learning*
 //! (T. G. Karimpanal, 2019).
 //!
-//! - [`env`]: [`Environment`] (dynamics only) and [`EpisodeStatus`];
+//! - [`env`](mod@env): [`Environment`] (dynamics only) and [`EpisodeStatus`];
 //!   [`task`]: [`Task`] (reward and goal), so one transition is scored under
 //!   many tasks; [`time_limit`]: the only source of truncation; [`gym`]: a
 //!   Gymnasium-shaped single-task view.
