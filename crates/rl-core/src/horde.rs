@@ -220,6 +220,20 @@ impl<T> Horde<T> {
         &self.demons
     }
 
+    /// Mutable access to the demons' tasks and values (for example to move
+    /// an auxiliary task's goal as its cluster's centroid moves). The shape
+    /// of each value function must not change; `observe` reports a
+    /// dimension error if it does.
+    pub fn demons_mut(&mut self) -> &mut [Demon<T>] {
+        &mut self.demons
+    }
+
+    /// Keeps only the demons for which `keep` returns `true`, in order
+    /// (ch. 3's cap on the number of auxiliary tasks learned).
+    pub fn retain(&mut self, keep: impl FnMut(&Demon<T>) -> bool) {
+        self.demons.retain(keep);
+    }
+
     /// Forgets every demon's traces (an abandoned episode).
     pub fn reset_episode(&mut self) {
         for d in &mut self.demons {

@@ -1,0 +1,334 @@
+//! Adaptive online clustering (thesis Algorithm 1, eq. 3.1-3.3).
+//!
+//! k-means needs k in advance; the agent knows nothing of its world, so
+//! clusters are seeded as observations arrive. The nearest centroid
+//! (Euclidean) wins; the observation joins it only if *every* element lies
+//! within `n` standard deviations of that element's centroid, otherwise it
+//! seeds a new cluster with the seed variance and one member.
+
+use crate::error::{ClusterError, Result};
+use rl_core::params::nonzero;
+use rl_core::{DimensionError, ParamError};
+use serde::{Deserialize, Serialize};
+
+/// Checked parameters of Algorithm 1.
+///
+/// ```
+/// use cluster::adaptive::ClusterParams;
+/// let p = ClusterParams::new(1.0, 0.1)?;
+/// assert_eq!(p.tolerance(), 1.0);
+/// assert!(ClusterParams::new(0.0, 0.1).is_err());   // n must be > 0
+/// assert!(ClusterParams::new(1.0, -1.0).is_err());  // seed variance >= 0
+/// # Ok::<(), cluster::ClusterError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawParams")]
+pub struct ClusterParams {
+    tolerance: f64,
+    seed_variance: f64,
+}
+
+#[derive(Deserialize)]
+struct RawParams {
+    tolerance: f64,
+    seed_variance: f64,
+}
+
+impl TryFrom<RawParams> for ClusterParams {
+    type Error = ClusterError;
+    fn try_from(r: RawParams) -> Result<Self> {
+        ClusterParams::new(r.tolerance, r.seed_variance)
+    }
+}
+
+impl ClusterParams {
+    /// Tolerance `n > 0` (in standard deviations) and seed variance `>= 0`,
+    /// both finite.
+    pub fn new(tolerance: f64, seed_variance: f64) -> Result<Self> {
+        if !tolerance.is_finite() {
+            return Err(ParamError::NotFinite {
+                name: "tolerance n",
+                value: tolerance,
+            }
+            .into());
+        }
+        if tolerance <= 0.0 {
+            return Err(ParamError::OutOfRange {
+                name: "tolerance n",
+                range: "(0, inf)",
+                value: tolerance,
+            }
+            .into());
+        }
+        if !seed_variance.is_finite() {
+            return Err(ParamError::NotFinite {
+                name: "seed variance",
+                value: seed_variance,
+            }
+            .into());
+        }
+        if seed_variance < 0.0 {
+            return Err(ParamError::OutOfRange {
+                name: "seed variance",
+                range: "[0, inf)",
+                value: seed_variance,
+            }
+            .into());
+        }
+        Ok(ClusterParams {
+            tolerance,
+            seed_variance,
+        })
+    }
+
+    /// The tolerance `n`.
+    pub fn tolerance(&self) -> f64 {
+        self.tolerance
+    }
+
+    /// The seed variance of a new cluster.
+    pub fn seed_variance(&self) -> f64 {
+        self.seed_variance
+    }
+}
+
+/// One cluster: per-element running mean and variance, and its size.
+///
+/// The variance follows eq. 3.2 read with the old mean inside the second
+/// moment and the new mean outside (DESIGN.md open point 3): after `N`
+/// members `x_1..x_N` seeded with variance `v0` it is exactly
+/// `v0 / N + (1/N) sum (x_i - mean)^2`. It is stored as Welford's sum of
+/// squared deviations `S`, with `variance = (v0 + S) / N`, which is the same
+/// quantity computed without the cancellation of `E[x^2] - mean^2`, so it
+/// can never go negative.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Cluster {
+    mean: Vec<f64>,
+    sq_dev: Vec<f64>,
+    members: u64,
+    seed_variance: f64,
+    created_at: u64,
+}
+
+impl Cluster {
+    fn seed(x: &[f64], seed_variance: f64, created_at: u64) -> Self {
+        Cluster {
+            mean: x.to_vec(),
+            sq_dev: vec![0.0; x.len()],
+            members: 1,
+            seed_variance,
+            created_at,
+        }
+    }
+
+    /// Eq. 3.1-3.3 for one new member (Welford's update of the mean and of
+    /// the sum of squared deviations).
+    fn absorb(&mut self, x: &[f64]) {
+        self.members += 1;
+        let n = self.members as f64;
+        for ((m, s), &v) in self.mean.iter_mut().zip(&mut self.sq_dev).zip(x) {
+            let d = v - *m;
+            *m += d / n;
+            *s += d * (v - *m);
+        }
+    }
+
+    /// The centroid (eq. 3.1).
+    pub fn mean(&self) -> &[f64] {
+        &self.mean
+    }
+
+    /// Variance of element `j` (eq. 3.2), never negative.
+    pub fn variance(&self, j: usize) -> f64 {
+        match self.sq_dev.get(j) {
+            Some(&s) => (self.seed_variance + s.max(0.0)) / self.members as f64,
+            None => 0.0,
+        }
+    }
+
+    /// Per-element variances.
+    pub fn variances(&self) -> Vec<f64> {
+        (0..self.mean.len()).map(|j| self.variance(j)).collect()
+    }
+
+    /// Number of members `N_C` (eq. 3.3), the seed included.
+    pub fn members(&self) -> u64 {
+        self.members
+    }
+
+    /// Index of the observation that seeded the cluster (0-based).
+    pub fn created_at(&self) -> u64 {
+        self.created_at
+    }
+
+    /// Squared Euclidean distance from `x` to the centroid.
+    fn distance2(&self, x: &[f64]) -> f64 {
+        self.mean
+            .iter()
+            .zip(x)
+            .map(|(m, v)| (v - m) * (v - m))
+            .sum()
+    }
+
+    /// Algorithm 1's membership test: every element within `n` standard
+    /// deviations. The thesis seeds a new cluster when `|F - nu| >= n sigma`
+    /// (eq. 3.4), so membership is the strict `<`, except that an input
+    /// identical to the centroid is always a member (a zero distance can
+    /// never be a reason to seed, even when sigma is 0).
+    fn admits(&self, x: &[f64], tolerance: f64) -> bool {
+        x.iter().enumerate().all(|(j, &v)| {
+            let d = (v - self.mean[j]).abs();
+            d == 0.0 || d < tolerance * self.variance(j).sqrt()
+        })
+    }
+}
+
+/// What Algorithm 1 did with one observation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Assignment {
+    /// The cluster the observation now belongs to.
+    pub cluster: usize,
+    /// `true` when the observation seeded that cluster.
+    pub seeded: bool,
+}
+
+/// Algorithm 1: clusters of feature vectors, found online.
+///
+/// ```
+/// use cluster::adaptive::{AdaptiveClustering, ClusterParams};
+/// let mut c = AdaptiveClustering::new(2, ClusterParams::new(1.0, 0.1)?)?;
+/// assert!(c.observe(&[0.0, 0.0])?.seeded);   // the first observation seeds
+/// assert!(!c.observe(&[0.0, 0.0])?.seeded);  // identical: joins
+/// assert!(c.observe(&[1.0, 0.0])?.seeded);   // 1 > n sigma: a new cluster
+/// assert_eq!(c.len(), 2);
+/// # Ok::<(), cluster::ClusterError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AdaptiveClustering {
+    dim: usize,
+    params: ClusterParams,
+    clusters: Vec<Cluster>,
+    observations: u64,
+}
+
+impl AdaptiveClustering {
+    /// An empty clustering of `dim >= 1` dimensional vectors.
+    pub fn new(dim: usize, params: ClusterParams) -> Result<Self> {
+        nonzero("feature dimension", dim)?;
+        Ok(AdaptiveClustering {
+            dim,
+            params,
+            clusters: Vec::new(),
+            observations: 0,
+        })
+    }
+
+    /// Length of the clustered vectors.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> ClusterParams {
+        self.params
+    }
+
+    /// Number of clusters `k`.
+    pub fn len(&self) -> usize {
+        self.clusters.len()
+    }
+
+    /// `true` before the first observation.
+    pub fn is_empty(&self) -> bool {
+        self.clusters.is_empty()
+    }
+
+    /// The clusters, in the order they were seeded.
+    pub fn clusters(&self) -> &[Cluster] {
+        &self.clusters
+    }
+
+    /// The cluster at `index`.
+    pub fn cluster(&self, index: usize) -> Result<&Cluster> {
+        self.clusters.get(index).ok_or(ClusterError::InvalidCluster {
+            index,
+            len: self.clusters.len(),
+        })
+    }
+
+    /// Number of observations seen.
+    pub fn observations(&self) -> u64 {
+        self.observations
+    }
+
+    fn check(&self, x: &[f64]) -> Result<()> {
+        if x.len() != self.dim {
+            return Err(DimensionError {
+                what: "environment feature vector",
+                expected: self.dim,
+                actual: x.len(),
+            }
+            .into());
+        }
+        if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(ClusterError::NonFinite { index, value });
+        }
+        Ok(())
+    }
+
+    /// The nearest cluster to `x` (ties: the oldest), without changing
+    /// anything; `None` before the first observation.
+    pub fn nearest(&self, x: &[f64]) -> Result<Option<usize>> {
+        self.check(x)?;
+        Ok(self.nearest_unchecked(x))
+    }
+
+    fn nearest_unchecked(&self, x: &[f64]) -> Option<usize> {
+        let mut best: Option<(usize, f64)> = None;
+        for (i, c) in self.clusters.iter().enumerate() {
+            let d = c.distance2(x);
+            if best.is_none_or(|(_, b)| d < b) {
+                best = Some((i, d));
+            }
+        }
+        best.map(|(i, _)| i)
+    }
+
+    /// Whether `x` would join cluster `index` if that cluster won.
+    pub fn admits(&self, index: usize, x: &[f64]) -> Result<bool> {
+        self.check(x)?;
+        Ok(self.cluster(index)?.admits(x, self.params.tolerance))
+    }
+
+    /// Where `x` would go (the cluster it would join, or `None` if it would
+    /// seed a new one), without changing anything.
+    pub fn classify(&self, x: &[f64]) -> Result<Option<usize>> {
+        self.check(x)?;
+        Ok(self
+            .nearest_unchecked(x)
+            .filter(|&w| self.clusters[w].admits(x, self.params.tolerance)))
+    }
+
+    /// Algorithm 1 for one observation: joins the winner (updating its
+    /// moments by eq. 3.1-3.3) or seeds a new cluster.
+    pub fn observe(&mut self, x: &[f64]) -> Result<Assignment> {
+        self.check(x)?;
+        let t = self.observations;
+        self.observations += 1;
+        if let Some(w) = self.nearest_unchecked(x) {
+            if self.clusters[w].admits(x, self.params.tolerance) {
+                self.clusters[w].absorb(x);
+                return Ok(Assignment {
+                    cluster: w,
+                    seeded: false,
+                });
+            }
+        }
+        self.clusters
+            .push(Cluster::seed(x, self.params.seed_variance, t));
+        Ok(Assignment {
+            cluster: self.clusters.len() - 1,
+            seeded: true,
+        })
+    }
+}

@@ -1,0 +1,358 @@
+//! Auxiliary-task discovery (thesis Algorithm 2).
+//!
+//! The agent learns a primary task given as a feature pattern psi. Every
+//! environment feature vector it senses is clustered by Algorithm 1; every
+//! new cluster becomes an auxiliary task whose goal is that cluster, with a
+//! freshly seeded (zero) value function in the Horde, learned off policy from
+//! the same behaviour as the primary task. When the agent later meets one of
+//! these tasks, it has a prior.
+
+use crate::adaptive::{AdaptiveClustering, Assignment, ClusterParams};
+use crate::error::Result;
+use crate::pattern::FeaturePattern;
+use rl_core::env::{EpisodeStatus, Events, Transition};
+use rl_core::features::ActiveFeatures;
+use rl_core::horde::{BehaviourStep, Demon, Horde};
+use rl_core::learner::QLambdaParams;
+use rl_core::task::{GoalRewards, Task};
+use rl_core::value::LinearQ;
+use serde::{Deserialize, Serialize};
+
+/// What the Horde's tasks see of a state: the environment feature vector
+/// and the cluster Algorithm 1 assigned it to when it was sensed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Sensed {
+    /// The environment feature vector F_e.
+    pub fe: Vec<f64>,
+    /// The cluster it joined or seeded.
+    pub cluster: usize,
+}
+
+/// When an observation counts as reaching an auxiliary task's goal.
+///
+/// Alg. 2 tests `F_e == phi` with `phi` the cluster's centroid; a centroid
+/// of binary features is fractional, so the test needs a reading.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum GoalRule {
+    /// `F_e` equals the centroid rounded to the nearest binary pattern
+    /// (each element on iff its mean is at least 0.5), re-read after every
+    /// update of the centroid. The closest reading of `F_e == phi`.
+    #[default]
+    RoundedCentroid,
+    /// `F_e` was assigned to the cluster by Algorithm 1 when it was sensed.
+    Member,
+}
+
+/// A task of the discovery Horde.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum DiscoveredTask {
+    /// The primary task: reach a state whose features match `psi`.
+    Primary {
+        /// The goal pattern psi (may contain don't-cares).
+        psi: FeaturePattern,
+        /// Its rewards.
+        rewards: GoalRewards,
+    },
+    /// An auxiliary task found by clustering.
+    Auxiliary {
+        /// The cluster that defines the goal.
+        cluster: usize,
+        /// The goal pattern phi (the rounded centroid).
+        phi: FeaturePattern,
+        /// How the goal is tested.
+        rule: GoalRule,
+        /// Its rewards (the primary task's, per section 3.5).
+        rewards: GoalRewards,
+    },
+}
+
+impl DiscoveredTask {
+    /// The auxiliary task's cluster, `None` for the primary task.
+    pub fn cluster(&self) -> Option<usize> {
+        match self {
+            DiscoveredTask::Primary { .. } => None,
+            DiscoveredTask::Auxiliary { cluster, .. } => Some(*cluster),
+        }
+    }
+
+    fn rewards(&self) -> GoalRewards {
+        match self {
+            DiscoveredTask::Primary { rewards, .. } | DiscoveredTask::Auxiliary { rewards, .. } => {
+                *rewards
+            }
+        }
+    }
+}
+
+impl Task<Sensed> for DiscoveredTask {
+    fn reward(&self, t: &Transition<'_, Sensed>) -> f64 {
+        self.rewards().score(self.is_goal(t.next_state), t.events)
+    }
+
+    fn is_goal(&self, s: &Sensed) -> bool {
+        match self {
+            DiscoveredTask::Primary { psi, .. } => psi.matches(&s.fe),
+            DiscoveredTask::Auxiliary {
+                cluster, phi, rule, ..
+            } => match rule {
+                GoalRule::RoundedCentroid => phi.matches(&s.fe),
+                GoalRule::Member => s.cluster == *cluster,
+            },
+        }
+    }
+}
+
+/// Parameters of Algorithm 2.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DiscoveryParams {
+    /// Algorithm 1's tolerance and seed variance.
+    pub clustering: ClusterParams,
+    /// Q(lambda) parameters shared by the primary and auxiliary tasks.
+    pub learning: QLambdaParams,
+    /// Rewards of every task (high at the goal, low otherwise).
+    pub rewards: GoalRewards,
+    /// When an observation reaches an auxiliary goal.
+    pub goal_rule: GoalRule,
+    /// Learn at most this many auxiliary tasks (section 3.5's suggestion
+    /// for when clusters are many). `None`: learn all.
+    pub max_auxiliary: Option<usize>,
+}
+
+/// The result of one step of Algorithm 2.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiscoveryStep {
+    /// The next state as the tasks see it (pass it back as `state` next step).
+    pub next: Sensed,
+    /// What Algorithm 1 did with the new observation.
+    pub assignment: Assignment,
+    /// Horde index of the auxiliary task created this step, if any.
+    pub new_task: Option<usize>,
+    /// The primary task's goal was reached: the behaviour episode ends.
+    pub primary_reached: bool,
+}
+
+/// Algorithm 2: a primary task, Algorithm 1 over the environment features,
+/// and one auxiliary task per discovered cluster, all in one Horde.
+///
+/// ```
+/// use cluster::adaptive::ClusterParams;
+/// use cluster::discovery::{AuxiliaryTaskDiscovery, DiscoveryParams, GoalRule};
+/// use cluster::pattern::{FeaturePattern, Want};
+/// use rl_core::prelude::*;
+///
+/// let params = DiscoveryParams {
+///     clustering: ClusterParams::new(1.0, 0.1)?,
+///     learning: QLambdaParams::new(0.3, 0.9, 0.9)?,
+///     rewards: GoalRewards::NAVIGATION,
+///     goal_rule: GoalRule::RoundedCentroid,
+///     max_auxiliary: None,
+/// };
+/// // Two environment features; the primary task wants the second one on.
+/// let psi = FeaturePattern::new(vec![Want::DontCare, Want::On]);
+/// let (dim, actions) = (10, 3);
+/// let start = [0.0, 0.0];
+/// let mut agent = AuxiliaryTaskDiscovery::new(psi, actions, dim, params, &start)?;
+/// let x = ActiveFeatures::from_indices(dim, [0])?;
+/// let x2 = ActiveFeatures::from_indices(dim, [1])?;
+/// let s = agent.start_episode(&start)?;
+/// let step = agent.observe(&s, &x, 1, &[1.0, 0.0], &x2, Events::NONE, EpisodeStatus::Running)?;
+/// assert!(step.assignment.seeded);        // a new kind of place...
+/// assert_eq!(agent.horde().len(), 3);     // ...primary + 2 auxiliary tasks
+/// # Ok::<(), cluster::ClusterError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AuxiliaryTaskDiscovery {
+    params: DiscoveryParams,
+    clustering: AdaptiveClustering,
+    horde: Horde<DiscoveredTask>,
+    /// Clusters whose task was dropped by the cap; never re-added.
+    dropped: Vec<usize>,
+}
+
+impl AuxiliaryTaskDiscovery {
+    /// The primary task is demon 0. `first_fe`, the features of the first
+    /// state sensed, seeds the first cluster (Alg. 2 starts with k = 1).
+    pub fn new(
+        psi: FeaturePattern,
+        num_actions: usize,
+        dim: usize,
+        params: DiscoveryParams,
+        first_fe: &[f64],
+    ) -> Result<Self> {
+        if let Some(cap) = params.max_auxiliary {
+            rl_core::params::nonzero("max_auxiliary", cap)?;
+        }
+        if psi.len() != first_fe.len() {
+            return Err(rl_core::DimensionError {
+                what: "primary pattern psi",
+                expected: first_fe.len(),
+                actual: psi.len(),
+            }
+            .into());
+        }
+        let mut horde = Horde::new(num_actions, dim)?;
+        horde.add(
+            DiscoveredTask::Primary {
+                psi,
+                rewards: params.rewards,
+            },
+            params.learning,
+        )?;
+        let clustering = AdaptiveClustering::new(first_fe.len(), params.clustering)?;
+        let mut agent = AuxiliaryTaskDiscovery {
+            params,
+            clustering,
+            horde,
+            dropped: Vec::new(),
+        };
+        agent.sense(first_fe)?;
+        Ok(agent)
+    }
+
+    /// Clusters `fe` (Algorithm 1) and adds a task for a new cluster.
+    fn sense(&mut self, fe: &[f64]) -> Result<(Assignment, Option<usize>)> {
+        let a = self.clustering.observe(fe)?;
+        let centroid = self.clustering.cluster(a.cluster)?.mean();
+        let phi = FeaturePattern::rounded(centroid);
+        if a.seeded {
+            let task = DiscoveredTask::Auxiliary {
+                cluster: a.cluster,
+                phi,
+                rule: self.params.goal_rule,
+                rewards: self.params.rewards,
+            };
+            let index = self.horde.add(task, self.params.learning)?;
+            return Ok((a, Some(index)));
+        }
+        // The winner's centroid moved: its goal pattern may have too.
+        for d in self.horde.demons_mut() {
+            if let DiscoveredTask::Auxiliary { cluster, phi: p, .. } = &mut d.task {
+                if *cluster == a.cluster {
+                    *p = phi;
+                    break;
+                }
+            }
+        }
+        Ok((a, None))
+    }
+
+    /// The state the tasks see for `fe` at the start of an episode: `fe`
+    /// is clustered like any other observation.
+    pub fn start_episode(&mut self, fe: &[f64]) -> Result<Sensed> {
+        let (a, _) = self.sense(fe)?;
+        Ok(Sensed {
+            fe: fe.to_vec(),
+            cluster: a.cluster,
+        })
+    }
+
+    /// One step of Algorithm 2 (lines 6-24): cluster the new observation,
+    /// seed a task for a new cluster, and update every task off policy from
+    /// the behaviour transition `(state, action, next)`.
+    ///
+    /// `status` is the environment's. If the primary task reaches its goal
+    /// the behaviour episode ends: the primary task treats `s'` as terminal
+    /// and every other task sees `Truncated` (it bootstraps, as `s'` is not
+    /// terminal for it, and its traces are cleared before the restart).
+    #[allow(clippy::too_many_arguments)]
+    pub fn observe(
+        &mut self,
+        state: &Sensed,
+        x: &ActiveFeatures,
+        action: usize,
+        next_fe: &[f64],
+        x_next: &ActiveFeatures,
+        events: Events,
+        status: EpisodeStatus,
+    ) -> Result<DiscoveryStep> {
+        let (assignment, new_task) = self.sense(next_fe)?;
+        let next = Sensed {
+            fe: next_fe.to_vec(),
+            cluster: assignment.cluster,
+        };
+        let primary_reached = self.horde.demons()[0].task.is_goal(&next);
+        let behaviour = if primary_reached && status == EpisodeStatus::Running {
+            EpisodeStatus::Truncated
+        } else {
+            status
+        };
+        self.horde.observe(&BehaviourStep {
+            state,
+            x,
+            action,
+            next_state: &next,
+            x_next,
+            events,
+            status: behaviour,
+        })?;
+        Ok(DiscoveryStep {
+            next,
+            assignment,
+            new_task,
+            primary_reached,
+        })
+    }
+
+    /// Applies the cap on auxiliary tasks, if any: keeps the `max_auxiliary`
+    /// auxiliary tasks with the lowest mean |TD error| (section 3.5's
+    /// criterion: lower error, more reliably learned) and drops the rest.
+    /// Call it at the end of each episode, so that a new task has learned
+    /// for at least part of an episode before it is ranked. Returns the
+    /// clusters whose tasks were dropped.
+    pub fn end_episode(&mut self) -> Vec<usize> {
+        self.horde.reset_episode();
+        let Some(cap) = self.params.max_auxiliary else {
+            return Vec::new();
+        };
+        let mut aux: Vec<(f64, usize)> = self
+            .horde
+            .demons()
+            .iter()
+            .filter_map(|d| d.task.cluster().map(|c| (d.mean_abs_td_error(), c)))
+            .collect();
+        if aux.len() <= cap {
+            return Vec::new();
+        }
+        // Lowest mean |delta| first; ties by cluster age, so it is stable.
+        aux.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let dropped: Vec<usize> = aux[cap..].iter().map(|&(_, c)| c).collect();
+        self.horde
+            .retain(|d| d.task.cluster().is_none_or(|c| !dropped.contains(&c)));
+        self.dropped.extend(&dropped);
+        dropped
+    }
+
+    /// The Horde: demon 0 is the primary task, the rest auxiliary tasks.
+    pub fn horde(&self) -> &Horde<DiscoveredTask> {
+        &self.horde
+    }
+
+    /// The primary task's values.
+    pub fn primary(&self) -> &Demon<DiscoveredTask> {
+        &self.horde.demons()[0]
+    }
+
+    /// The auxiliary task of `cluster`, if it is being learned.
+    pub fn auxiliary(&self, cluster: usize) -> Option<&Demon<DiscoveredTask>> {
+        self.horde
+            .demons()
+            .iter()
+            .find(|d| d.task.cluster() == Some(cluster))
+    }
+
+    /// The value function learned for `cluster`'s task: the prior for a
+    /// future task with that goal.
+    pub fn prior(&self, cluster: usize) -> Option<&LinearQ> {
+        self.auxiliary(cluster).map(|d| &d.q)
+    }
+
+    /// Algorithm 1's state: clusters, their statistics and sizes.
+    pub fn clustering(&self) -> &AdaptiveClustering {
+        &self.clustering
+    }
+
+    /// Clusters whose tasks the cap dropped.
+    pub fn dropped(&self) -> &[usize] {
+        &self.dropped
+    }
+}

@@ -1,0 +1,87 @@
+//! The ch. 3 world: layout, sensing, motion.
+
+use evobot_sim::geometry::Vec2;
+use evobot_sim::sensor_world::{SensorFeatures, SensorWorld, fe};
+use rl_core::prelude::*;
+use std::collections::BTreeSet;
+
+#[test]
+fn the_layout_has_the_seven_kinds_of_place_of_fig_3_3() {
+    let world = SensorWorld::thesis();
+    let mut rng = Seed::root(0).rng();
+    let mut kinds = BTreeSet::new();
+    let mut y = 0.05;
+    while y < 30.0 {
+        let mut x = 0.05;
+        while x < 30.0 {
+            let p = Vec2::new(x, y);
+            if world.layout().is_free(p) {
+                for h in 0..8 {
+                    let f = world.sense(p, h as f64 * std::f64::consts::FRAC_PI_4, false, &mut rng);
+                    kinds.insert(f.map(|v| v as u8));
+                }
+            }
+            x += 0.25;
+        }
+        y += 0.25;
+    }
+    let expected: BTreeSet<[u8; 4]> = [
+        [0, 0, 0, 0],
+        [1, 0, 0, 0],
+        [0, 1, 0, 0],
+        [0, 0, 1, 0],
+        [1, 0, 1, 0],
+        [0, 0, 0, 1],
+        [1, 0, 0, 1],
+    ]
+    .into_iter()
+    .collect();
+    assert_eq!(kinds, expected);
+}
+
+#[test]
+fn moves_are_1_6_units_and_walls_block() {
+    let mut world = SensorWorld::thesis();
+    let mut rng = Seed::root(1).rng();
+    let s = world.place(Vec2::new(15.0, 5.0), 0.0, &mut rng);
+    let step = world.step(0, &mut rng).unwrap(); // east
+    assert!((step.state.pos.distance(s.pos) - 1.6).abs() < 1e-12);
+    assert!(step.events.is_empty());
+    world.place(Vec2::new(29.5, 5.0), 0.0, &mut rng);
+    let step = world.step(0, &mut rng).unwrap();
+    assert!(step.events.contains(Events::BUMP));
+    assert_eq!(step.state.pos, Vec2::new(29.5, 5.0));
+    // Into the bar from below.
+    world.place(Vec2::new(10.0, 11.3), 0.0, &mut rng);
+    let step = world.step(2, &mut rng).unwrap(); // north
+    assert!(step.events.contains(Events::BUMP));
+    assert_eq!(step.state.fe[fe::OBSTACLE], 1.0); // facing the bar 0.7 units away
+    assert!(world.step(9, &mut rng).is_err());
+}
+
+#[test]
+fn features_are_two_bins_plus_the_active_environment_features() {
+    let map = SensorFeatures::thesis();
+    assert_eq!(FeatureMap::<evobot_sim::sensor_world::SensorState>::dim(&map), 204);
+    let mut world = SensorWorld::thesis();
+    let mut rng = Seed::root(2).rng();
+    let s = world.place(Vec2::new(25.0, 24.0), 0.0, &mut rng);
+    let x = map.features(&s).unwrap();
+    assert_eq!(x.indices(), &[83, 180, 203]);
+}
+
+#[test]
+fn noise_flips_features_only_near_boundaries() {
+    let world = SensorWorld::thesis();
+    let mut rng = Seed::root(3).rng();
+    // Deep inside the light: always lit despite noise.
+    for _ in 0..1000 {
+        assert_eq!(world.sense(Vec2::new(7.0, 6.0), 0.0, true, &mut rng)[fe::LIGHT], 1.0);
+    }
+    // On the target's edge the noisy range sometimes says in, sometimes out.
+    let edge = Vec2::new(25.0 + 3.5, 24.0);
+    let inside: usize = (0..1000)
+        .map(|_| world.sense(edge, 0.0, true, &mut rng)[fe::TARGET] as usize)
+        .sum();
+    assert!(inside > 300 && inside < 700, "{inside}");
+}
