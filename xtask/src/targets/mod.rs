@@ -1,13 +1,18 @@
 //! The registry of reproduction targets (DESIGN.md, section 6), one module
 //! per target, named after its id.
 
+pub mod ch3;
 pub mod f5_2;
 
 use crate::reproduce::Target;
 
 /// Every target, in report order.
 pub fn registry() -> Vec<Box<dyn Target>> {
-    vec![Box::new(f5_2::SomGrowthBound)]
+    vec![
+        Box::new(ch3::t3_1::ClusterCounts),
+        Box::new(ch3::t3_2::TaskReturns),
+        Box::new(f5_2::SomGrowthBound),
+    ]
 }
 
 #[cfg(test)]
