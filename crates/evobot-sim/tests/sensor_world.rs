@@ -85,3 +85,13 @@ fn noise_flips_features_only_near_boundaries() {
         .sum();
     assert!(inside > 300 && inside < 700, "{inside}");
 }
+
+#[test]
+fn the_whole_lit_disc_is_lit() {
+    let world = SensorWorld::thesis();
+    let mut rng = Seed::root(4).rng();
+    for (x, y) in [(9.0, 6.0), (10.5, 6.0), (7.0, 9.5), (3.5, 6.0), (7.0, 2.5)] {
+        let f = world.sense(Vec2::new(x, y), 0.0, false, &mut rng);
+        assert_eq!(f[fe::LIGHT], 1.0, "({x}, {y}): {f:?}");
+    }
+}

@@ -21,6 +21,7 @@ pub mod cache;
 pub mod cells;
 pub mod figure;
 pub mod format;
+pub mod map;
 pub mod report;
 pub mod table;
 pub mod target;

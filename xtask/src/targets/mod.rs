@@ -10,6 +10,7 @@ use crate::reproduce::Target;
 pub fn registry() -> Vec<Box<dyn Target>> {
     vec![
         Box::new(ch3::t3_1::ClusterCounts),
+        Box::new(ch3::f3_3::ClusterMap),
         Box::new(ch3::t3_2::TaskReturns),
         Box::new(f5_2::SomGrowthBound),
     ]

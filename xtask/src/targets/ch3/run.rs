@@ -16,8 +16,8 @@ use serde::{Deserialize, Serialize};
 /// -10 otherwise), which put untrained returns near the thesis's -2500.
 pub const REWARDS: GoalRewards = GoalRewards::NAVIGATION;
 
-/// Side of the square grid of the cluster map (F3.3).
-pub const MAP_CELLS: usize = 60;
+/// Side of the square grid of the cluster map (F3.3): 0.75-unit places.
+pub const MAP_CELLS: u32 = 40;
 
 /// What one run does.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -42,8 +42,9 @@ pub struct RunConfig {
     pub eval_steps: u32,
     /// Measure the initial steps to goal with and without priors (F3.6).
     pub priors: bool,
-    /// Record where each cluster was sensed (F3.3).
-    pub map: bool,
+    /// Record where each cluster was sensed (F3.3) on a grid of this many
+    /// places per side; 0 for no map.
+    pub map_cells: u32,
 }
 
 /// The tasks the ch. 3 tables report.
@@ -109,6 +110,8 @@ pub struct RunOutput {
     pub evals: Vec<EvalPoint>,
     /// F3.6, if asked for.
     pub priors: Option<PriorsResult>,
+    /// The episode in which each cluster was seeded.
+    pub created_episode: Vec<u32>,
     /// Set when learning diverged: the run stopped at that episode.
     pub diverged: Option<Divergence>,
     /// F3.3: for each map cell (row-major from the bottom left), the
@@ -188,11 +191,13 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
         fe_frequency: Vec::new(),
         evals: Vec::new(),
         priors: None,
+        created_episode: Vec::new(),
         diverged: None,
         map: None,
     };
-    let mut map_counts: Vec<Vec<u32>> = if cfg.map {
-        vec![Vec::new(); MAP_CELLS * MAP_CELLS]
+    let map_side = cfg.map_cells as usize;
+    let mut map_counts: Vec<Vec<u32>> = if map_side > 0 {
+        vec![Vec::new(); map_side * map_side]
     } else {
         Vec::new()
     };
@@ -218,6 +223,7 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
         })
     };
 
+    out.created_episode = vec![0; agent.clustering().len()];
     let (mut x, mut x2) = (ActiveFeatures::new(dim), ActiveFeatures::new(dim));
     let mut fe_on = [0u64; 4];
     let mut sensed_count = 0u64;
@@ -231,6 +237,7 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
         } else {
             rl_core::eval::non_goal_start(&mut world, &primary, 10_000, &mut env_rng).map_err(err)?
         };
+        let before = agent.clustering().len();
         let mut sensed = agent.start_episode(&s.fe).map_err(err)?;
         let mut steps = 0u32;
         loop {
@@ -268,8 +275,8 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
             for (n, &v) in fe_on.iter_mut().zip(&step.state.fe) {
                 *n += u64::from(v >= 0.5);
             }
-            if cfg.map && episode >= cfg.episodes / 2 {
-                let cell = map_cell(&step.state, eval_world.layout().size);
+            if map_side > 0 {
+                let cell = map_cell(&step.state, eval_world.layout().size, map_side);
                 let counts = &mut map_counts[cell];
                 if counts.len() <= o.assignment.cluster {
                     counts.resize(o.assignment.cluster + 1, 0);
@@ -283,7 +290,9 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
             }
         }
         agent.end_episode();
-        out.clusters.push(agent.clustering().len() as u32);
+        let k = agent.clustering().len();
+        out.created_episode.extend(std::iter::repeat_n(episode, k - before.min(k)));
+        out.clusters.push(k as u32);
         out.steps.push(steps);
     }
     if cfg.eval_at.contains(&cfg.episodes) {
@@ -300,7 +309,7 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
     if cfg.priors {
         out.priors = Some(priors(cfg, &agent, seed, dim)?);
     }
-    if cfg.map {
+    if map_side > 0 {
         out.map = Some(
             map_counts
                 .iter()
@@ -318,9 +327,9 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
     Ok(out)
 }
 
-fn map_cell(s: &SensorState, size: f64) -> usize {
-    let idx = |v: f64| ((v / size * MAP_CELLS as f64).floor().max(0.0) as usize).min(MAP_CELLS - 1);
-    idx(s.pos.y) * MAP_CELLS + idx(s.pos.x)
+fn map_cell(s: &SensorState, size: f64, side: usize) -> usize {
+    let idx = |v: f64| ((v / size * side as f64).floor().max(0.0) as usize).min(side - 1);
+    idx(s.pos.y) * side + idx(s.pos.x)
 }
 
 /// F3.6: the first learning episode of each reported task, as the agent's
@@ -415,7 +424,7 @@ mod tests {
             eval_trials: 3,
             eval_steps: 20,
             priors: true,
-            map: true,
+            map_cells: 10,
         }
     }
 
@@ -468,7 +477,7 @@ mod probe {
                 eval_trials: 100,
                 eval_steps: 100,
                 priors: true,
-                map: false,
+                map_cells: 0,
             };
             let t0 = std::time::Instant::now();
             let out = run(&cfg, Seed::root(1).child("T3.2").child("nocut_eps=0.5_run=1")).unwrap();

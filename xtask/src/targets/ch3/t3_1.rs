@@ -93,7 +93,7 @@ impl Target for ClusterCounts {
                         eval_trials: 1,
                         eval_steps: 1,
                         priors: false,
-                        map: false,
+                        map_cells: 0,
                     };
                     let cell = Cell {
                         seed_variance: v0,

@@ -102,7 +102,7 @@ impl Target for TaskReturns {
                         eval_trials: 100,
                         eval_steps: 100,
                         priors: true,
-                        map: false,
+                        map_cells: 0,
                     };
                     let cell = Cell {
                         epsilon: eps,
