@@ -116,8 +116,16 @@ fn options(out: &Path, jobs: usize) -> Options {
     }
 }
 
+/// The harness's behaviour does not depend on which targets it runs, so
+/// its tests use the cheap analytic target; the experiment targets are
+/// tested in their own modules (running them here would repeat minutes of
+/// learning runs in every harness test).
+fn harness_registry() -> Vec<Box<dyn Target>> {
+    vec![Box::new(targets::f5_2::SomGrowthBound)]
+}
+
 fn registry_with_noise() -> Vec<Box<dyn Target>> {
-    let mut r = targets::registry();
+    let mut r = harness_registry();
     r.push(Box::new(Noise));
     r
 }
@@ -266,7 +274,7 @@ fn modes_have_separate_cells() {
 
 #[test]
 fn unknown_target_is_an_error() {
-    let registry = targets::registry();
+    let registry = harness_registry();
     let dir = tempfile::tempdir().expect("tempdir");
     let mut opts = options(dir.path(), 1);
     opts.only = vec!["F5.2".into(), "F9.9".into()];
@@ -316,7 +324,7 @@ fn failing_and_panicking_cells_are_errors_and_the_rest_is_kept() {
 
 #[test]
 fn summary_is_the_report_with_detached_links() {
-    let registry = targets::registry();
+    let registry = harness_registry();
     let dir = tempfile::tempdir().expect("tempdir");
     let mut opts = options(dir.path(), 2);
     let summary = dir.path().join("docs/summary.md");
@@ -346,7 +354,7 @@ fn summary_is_the_report_with_detached_links() {
 
 #[test]
 fn f5_2_outputs_and_report() {
-    let registry = targets::registry();
+    let registry = harness_registry();
     let dir = tempfile::tempdir().expect("tempdir");
     let outcome = run(&registry, &options(dir.path(), 2)).expect("run");
     for file in [
