@@ -83,6 +83,23 @@ pub struct PriorsResult {
     pub with: [u32; 3],
 }
 
+/// Why the learning loop stopped.
+enum LoopError {
+    /// A value became non-finite: learning diverged.
+    Diverged(String),
+    /// Anything else: a bug or bad input, which fails the run.
+    Failed(String),
+}
+
+impl From<rl_core::RlError> for LoopError {
+    fn from(e: rl_core::RlError) -> Self {
+        match e {
+            rl_core::RlError::NonFinite { .. } => LoopError::Diverged(e.to_string()),
+            other => LoopError::Failed(other.to_string()),
+        }
+    }
+}
+
 /// Where and how a run diverged.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Divergence {
@@ -242,16 +259,27 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
         let mut steps = 0u32;
         loop {
             features.write(&s, &mut x).map_err(err)?;
-            agent.primary().q.q_values_into(&x, &mut qv).map_err(err)?;
-            let a = behaviour.select(&qv, &mut policy_rng).map_err(err)?;
-            let step = world.step(a, &mut env_rng).map_err(err)?;
-            features.write(&step.state, &mut x2).map_err(err)?;
-            let o = match agent.observe(&sensed, &x, a, &step.state.fe, &x2, step.events, step.status) {
-                Ok(o) => o,
-                Err(e) => {
-                    // Off-policy Q(lambda) with linear function
-                    // approximation can diverge (the "deadly triad"); the
-                    // run ends here and says so, it is not silently cut.
+            // Off-policy Q(lambda) with linear function approximation can
+            // diverge (the "deadly triad"). Any non-finite value in the
+            // learning loop, whether a TD error or an action value, ends
+            // the run and is recorded: it is never silently cut.
+            let learned = (|| -> Result<_, LoopError> {
+                agent.primary().q.q_values_into(&x, &mut qv).map_err(LoopError::from)?;
+                let a = behaviour.select(&qv, &mut policy_rng).map_err(LoopError::from)?;
+                let step = world.step(a, &mut env_rng).map_err(LoopError::from)?;
+                features.write(&step.state, &mut x2).map_err(LoopError::from)?;
+                let o = agent
+                    .observe(&sensed, &x, a, &step.state.fe, &x2, step.events, step.status)
+                    .map_err(|e| match e {
+                        cluster::ClusterError::Rl(e) => LoopError::from(e),
+                        other => LoopError::Failed(other.to_string()),
+                    })?;
+                Ok((a, step, o))
+            })();
+            let (_action, step, o) = match learned {
+                Ok(v) => v,
+                Err(LoopError::Failed(message)) => return Err(message),
+                Err(LoopError::Diverged(e)) => {
                     let worst = agent
                         .horde()
                         .demons()
