@@ -28,7 +28,14 @@ const STREAM: usize = 4096;
 /// bits of i + 1, so all are distinct and none is all zeros).
 fn patterns(count: usize, len: usize) -> Vec<Vec<f64>> {
     (0..count)
-        .map(|i| (0..len).map(|b| f64::from(((i + 1) >> (b % 16)) as u8 & 1) * f64::from(u8::from(b < 16 || b % 7 == i % 7))).collect())
+        .map(|i| {
+            (0..len)
+                .map(|b| {
+                    f64::from(((i + 1) >> (b % 16)) as u8 & 1)
+                        * f64::from(u8::from(b < 16 || b % 7 == i % 7))
+                })
+                .collect()
+        })
         .collect::<Vec<_>>()
 }
 
@@ -53,7 +60,12 @@ fn stream(k: usize) -> Stream {
         py = (py + [-1, 0, 1][a / 3]).clamp(0, 99);
         let fe = pats[rng.random_range(0..k)].clone();
         let mut idx = vec![px as usize, 100 + py as usize];
-        idx.extend(fe.iter().enumerate().filter(|(_, v)| **v >= 0.5).map(|(j, _)| 200 + j));
+        idx.extend(
+            fe.iter()
+                .enumerate()
+                .filter(|(_, v)| **v >= 0.5)
+                .map(|(j, _)| 200 + j),
+        );
         s.x.push(ActiveFeatures::from_indices(DIM, idx).unwrap());
         s.fe.push(fe);
         s.a.push(a);
@@ -93,32 +105,51 @@ fn alg2(c: &mut Criterion) {
         while agent.clustering().len() < k && t < 200 * STREAM {
             let i = t % STREAM;
             sensed = agent
-                .observe(&sensed, &s.x[i], s.a[i], &s.fe[i + 1], &s.x[i + 1], Events::NONE, EpisodeStatus::Running)
+                .observe(
+                    &sensed,
+                    &s.x[i],
+                    s.a[i],
+                    &s.fe[i + 1],
+                    &s.x[i + 1],
+                    Events::NONE,
+                    EpisodeStatus::Running,
+                )
                 .unwrap()
                 .next;
             t += 1;
         }
-        assert_eq!(agent.clustering().len(), k, "warm-up did not find every pattern");
+        assert_eq!(
+            agent.clustering().len(),
+            k,
+            "warm-up did not find every pattern"
+        );
         let mut horde = agent.horde().clone();
         group.throughput(Throughput::Elements(1));
         group.bench_with_input(BenchmarkId::new("discovery", k), &k, |b, _| {
             b.iter(|| {
                 let i = t % STREAM;
                 sensed = agent
-                    .observe(&sensed, &s.x[i], s.a[i], &s.fe[i + 1], &s.x[i + 1], Events::NONE, EpisodeStatus::Running)
+                    .observe(
+                        &sensed,
+                        &s.x[i],
+                        s.a[i],
+                        &s.fe[i + 1],
+                        &s.x[i + 1],
+                        Events::NONE,
+                        EpisodeStatus::Running,
+                    )
                     .unwrap()
                     .next;
                 t += 1;
             })
         });
-        let states: Vec<Sensed> = s
-            .fe
-            .iter()
-            .map(|fe| Sensed {
-                fe: fe.clone(),
-                cluster: 0,
-            })
-            .collect();
+        let states: Vec<Sensed> =
+            s.fe.iter()
+                .map(|fe| Sensed {
+                    fe: fe.clone(),
+                    cluster: 0,
+                })
+                .collect();
         let mut u = 0;
         group.bench_with_input(BenchmarkId::new("horde_only", k), &k, |b, _| {
             b.iter(|| {
@@ -147,7 +178,8 @@ fn clustering(c: &mut Criterion) {
         for k in [1usize, 10, 100, 1000] {
             let count = if len == 4 { k.min(15) } else { k };
             let pats = patterns(count, len);
-            let mut alg = AdaptiveClustering::new(len, ClusterParams::new(1.0, 0.1).unwrap()).unwrap();
+            let mut alg =
+                AdaptiveClustering::new(len, ClusterParams::new(1.0, 0.1).unwrap()).unwrap();
             for _ in 0..50 {
                 for p in &pats {
                     alg.observe(p).unwrap();
@@ -156,12 +188,16 @@ fn clustering(c: &mut Criterion) {
             let clusters = alg.len();
             let mut i = 0;
             group.throughput(Throughput::Elements(1));
-            group.bench_with_input(BenchmarkId::new(format!("features={len}"), clusters), &clusters, |b, _| {
-                b.iter(|| {
-                    black_box(alg.observe(&pats[i % pats.len()]).unwrap());
-                    i += 1;
-                })
-            });
+            group.bench_with_input(
+                BenchmarkId::new(format!("features={len}"), clusters),
+                &clusters,
+                |b, _| {
+                    b.iter(|| {
+                        black_box(alg.observe(&pats[i % pats.len()]).unwrap());
+                        i += 1;
+                    })
+                },
+            );
         }
     }
     group.finish();

@@ -250,10 +250,12 @@ impl AdaptiveClustering {
 
     /// The cluster at `index`.
     pub fn cluster(&self, index: usize) -> Result<&Cluster> {
-        self.clusters.get(index).ok_or(ClusterError::InvalidCluster {
-            index,
-            len: self.clusters.len(),
-        })
+        self.clusters
+            .get(index)
+            .ok_or(ClusterError::InvalidCluster {
+                index,
+                len: self.clusters.len(),
+            })
     }
 
     /// Number of observations seen.

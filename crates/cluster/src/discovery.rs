@@ -226,7 +226,10 @@ impl AuxiliaryTaskDiscovery {
         }
         // The winner's centroid moved: its goal pattern may have too.
         for d in self.horde.demons_mut() {
-            if let DiscoveredTask::Auxiliary { cluster, phi: p, .. } = &mut d.task {
+            if let DiscoveredTask::Auxiliary {
+                cluster, phi: p, ..
+            } = &mut d.task
+            {
                 if *cluster == a.cluster {
                     *p = phi;
                     break;

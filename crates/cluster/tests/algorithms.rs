@@ -34,7 +34,10 @@ fn separates_k_well_separated_gaussian_blobs_for_tolerance_at_most_one() {
         let mut blob_of_cluster: Vec<usize> = Vec::new();
         for _ in 0..4000 {
             let b = rng.random_range(0..4);
-            let x = [centres[b][0] + 0.05 * gaussian(&mut rng), centres[b][1] + 0.05 * gaussian(&mut rng)];
+            let x = [
+                centres[b][0] + 0.05 * gaussian(&mut rng),
+                centres[b][1] + 0.05 * gaussian(&mut rng),
+            ];
             let a = c.observe(&x).unwrap();
             if a.seeded {
                 blob_of_cluster.push(b);
@@ -45,7 +48,11 @@ fn separates_k_well_separated_gaussian_blobs_for_tolerance_at_most_one() {
         found.sort();
         found.dedup();
         assert_eq!(found, vec![0, 1, 2, 3], "n = {n}");
-        assert!(c.len() > 4, "n = {n}: expected fragmentation, got {} clusters", c.len());
+        assert!(
+            c.len() > 4,
+            "n = {n}: expected fragmentation, got {} clusters",
+            c.len()
+        );
     }
 }
 
@@ -53,7 +60,12 @@ fn separates_k_well_separated_gaussian_blobs_for_tolerance_at_most_one() {
 fn binary_patterns_become_one_cluster_each() {
     // Binary inputs, as in ch. 3: with n <= 1 every distinct pattern seen is
     // its own cluster once its members' variance has shrunk.
-    let patterns = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 1.0]];
+    let patterns = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [1.0, 0.0, 1.0],
+    ];
     let mut rng = Seed::root(3).rng();
     let mut c = AdaptiveClustering::new(3, ClusterParams::new(1.0, 0.1).unwrap()).unwrap();
     for _ in 0..2000 {
@@ -102,11 +114,21 @@ fn discovered_tasks_are_learned_off_policy_from_the_primary_behaviour() {
         let mut sensed = agent.start_episode(&fe_of(s)).unwrap();
         for _ in 0..200 {
             let x = features.features(&s).unwrap();
-            let a = behaviour.select(&agent.primary().q.q_values(&x).unwrap(), &mut rng).unwrap();
+            let a = behaviour
+                .select(&agent.primary().q.q_values(&x).unwrap(), &mut rng)
+                .unwrap();
             let step = env.step(a, &mut rng).unwrap();
             let x2 = features.features(&step.state).unwrap();
             let out = agent
-                .observe(&sensed, &x, a, &fe_of(step.state), &x2, step.events, step.status)
+                .observe(
+                    &sensed,
+                    &x,
+                    a,
+                    &fe_of(step.state),
+                    &x2,
+                    step.events,
+                    step.status,
+                )
                 .unwrap();
             sensed = out.next;
             s = step.state;
@@ -129,8 +151,14 @@ fn discovered_tasks_are_learned_off_policy_from_the_primary_behaviour() {
     let q = agent.prior(middle).unwrap();
     let from_left = q.q_values(&features.features(&1).unwrap()).unwrap();
     let from_right = q.q_values(&features.features(&8).unwrap()).unwrap();
-    assert!(from_left[Corridor::RIGHT] > from_left[Corridor::LEFT], "{from_left:?}");
-    assert!(from_right[Corridor::LEFT] > from_right[Corridor::RIGHT], "{from_right:?}");
+    assert!(
+        from_left[Corridor::RIGHT] > from_left[Corridor::LEFT],
+        "{from_left:?}"
+    );
+    assert!(
+        from_right[Corridor::LEFT] > from_right[Corridor::RIGHT],
+        "{from_right:?}"
+    );
 }
 
 #[test]
@@ -139,10 +167,29 @@ fn the_cap_keeps_the_tasks_with_lowest_mean_td_error() {
     let psi = FeaturePattern::new(vec![Want::DontCare, Want::DontCare, Want::On]);
     let mut agent = AuxiliaryTaskDiscovery::new(psi, 2, 10, params(Some(2)), &fe_of(3)).unwrap();
     let mut sensed = agent.start_episode(&fe_of(3)).unwrap();
-    for (s, a, s2) in [(3usize, 0usize, 2usize), (2, 0, 1), (1, 0, 0), (0, 1, 1), (1, 1, 2), (2, 1, 3), (3, 1, 4)] {
-        let (x, x2) = (features.features(&s).unwrap(), features.features(&s2).unwrap());
+    for (s, a, s2) in [
+        (3usize, 0usize, 2usize),
+        (2, 0, 1),
+        (1, 0, 0),
+        (0, 1, 1),
+        (1, 1, 2),
+        (2, 1, 3),
+        (3, 1, 4),
+    ] {
+        let (x, x2) = (
+            features.features(&s).unwrap(),
+            features.features(&s2).unwrap(),
+        );
         sensed = agent
-            .observe(&sensed, &x, a, &fe_of(s2), &x2, Events::NONE, EpisodeStatus::Running)
+            .observe(
+                &sensed,
+                &x,
+                a,
+                &fe_of(s2),
+                &x2,
+                Events::NONE,
+                EpisodeStatus::Running,
+            )
             .unwrap()
             .next;
     }

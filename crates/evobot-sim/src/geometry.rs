@@ -129,7 +129,10 @@ mod tests {
         let hit = r.ray_hit(Vec2::new(0.0, 1.5), Vec2::new(1.0, 0.0));
         assert_eq!(hit, Some(1.0));
         assert_eq!(r.ray_hit(Vec2::new(0.0, 3.0), Vec2::new(1.0, 0.0)), None);
-        assert_eq!(r.ray_hit(Vec2::new(1.5, 1.5), Vec2::new(0.0, 1.0)), Some(0.0));
+        assert_eq!(
+            r.ray_hit(Vec2::new(1.5, 1.5), Vec2::new(0.0, 1.0)),
+            Some(0.0)
+        );
         assert_eq!(r.ray_hit(Vec2::new(3.0, 1.5), Vec2::new(1.0, 0.0)), None);
         assert!(r.hits_segment(Vec2::new(0.0, 0.0), Vec2::new(3.0, 3.0)));
         assert!(!r.hits_segment(Vec2::new(0.0, 0.0), Vec2::new(0.9, 0.9)));

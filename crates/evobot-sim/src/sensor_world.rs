@@ -239,7 +239,13 @@ impl SensorWorld {
 
     /// What the sensors report at `pos` facing `heading`, with noise drawn
     /// from `rng` (pass `noise = false` for the noiseless truth).
-    pub fn sense<R: Rng + ?Sized>(&self, pos: Vec2, heading: f64, noise: bool, rng: &mut R) -> [f64; fe::LEN] {
+    pub fn sense<R: Rng + ?Sized>(
+        &self,
+        pos: Vec2,
+        heading: f64,
+        noise: bool,
+        rng: &mut R,
+    ) -> [f64; fe::LEN] {
         let p = &self.params;
         let sd = if noise { p.noise } else { 0.0 };
         let mut gauss = |scale: f64| -> f64 {
@@ -253,7 +259,10 @@ impl SensorWorld {
         let mut out = [0.0; fe::LEN];
         let seen = [-p.sensor_spread, 0.0, p.sensor_spread].iter().any(|off| {
             // Noise on the reading, 5 % of the sensor's reach.
-            let r = self.layout.range(pos, heading + off).min(p.sensor_range * 2.0);
+            let r = self
+                .layout
+                .range(pos, heading + off)
+                .min(p.sensor_range * 2.0);
             r + gauss(p.sensor_range) < p.sensor_range
         });
         out[fe::OBSTACLE] = f64::from(u8::from(seen));
@@ -265,7 +274,9 @@ impl SensorWorld {
         out[fe::ROUGH] = f64::from(u8::from(rough + gauss(1.0) >= 0.5));
         // Range to the target, measured with 5 % relative noise.
         let d = pos.distance(self.layout.target.centre);
-        out[fe::TARGET] = f64::from(u8::from(d * (1.0 + gauss(1.0)) <= self.layout.target.radius));
+        out[fe::TARGET] = f64::from(u8::from(
+            d * (1.0 + gauss(1.0)) <= self.layout.target.radius,
+        ));
         out
     }
 
@@ -315,7 +326,10 @@ impl Environment for SensorWorld {
             (s.pos, s.heading, Events::NONE)
         } else {
             let heading = direction(action);
-            let target = s.pos.along(Vec2::from_angle(heading), self.params.speed * self.params.dt);
+            let target = s.pos.along(
+                Vec2::from_angle(heading),
+                self.params.speed * self.params.dt,
+            );
             if self.layout.move_is_clear(s.pos, target) {
                 (target, heading, Events::NONE)
             } else {
@@ -379,7 +393,11 @@ impl FeatureMap<SensorState> for SensorFeatures {
         if !(s.pos.x.is_finite() && s.pos.y.is_finite()) {
             return Err(rl_core::RlError::NonFinite {
                 what: "position",
-                value: if s.pos.x.is_finite() { s.pos.y } else { s.pos.x },
+                value: if s.pos.x.is_finite() {
+                    s.pos.y
+                } else {
+                    s.pos.x
+                },
             });
         }
         out.clear();

@@ -62,7 +62,10 @@ fn moves_are_1_6_units_and_walls_block() {
 #[test]
 fn features_are_two_bins_plus_the_active_environment_features() {
     let map = SensorFeatures::thesis();
-    assert_eq!(FeatureMap::<evobot_sim::sensor_world::SensorState>::dim(&map), 204);
+    assert_eq!(
+        FeatureMap::<evobot_sim::sensor_world::SensorState>::dim(&map),
+        204
+    );
     let mut world = SensorWorld::thesis();
     let mut rng = Seed::root(2).rng();
     let s = world.place(Vec2::new(25.0, 24.0), 0.0, &mut rng);
@@ -76,7 +79,10 @@ fn noise_flips_features_only_near_boundaries() {
     let mut rng = Seed::root(3).rng();
     // Deep inside the light: always lit despite noise.
     for _ in 0..1000 {
-        assert_eq!(world.sense(Vec2::new(7.0, 6.0), 0.0, true, &mut rng)[fe::LIGHT], 1.0);
+        assert_eq!(
+            world.sense(Vec2::new(7.0, 6.0), 0.0, true, &mut rng)[fe::LIGHT],
+            1.0
+        );
     }
     // On the target's edge the noisy range sometimes says in, sometimes out.
     let edge = Vec2::new(25.0 + 3.5, 24.0);

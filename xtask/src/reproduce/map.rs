@@ -48,7 +48,11 @@ pub fn write_map_svg(path: &Path, map: &CategoryMap, side: u32) -> Result<(), Er
 
 fn render(map: &CategoryMap, side: u32) -> Result<String, String> {
     if map.grid.len() != map.cells * map.cells || map.cells == 0 {
-        return Err(format!("grid of {} places is not {}^2", map.grid.len(), map.cells));
+        return Err(format!(
+            "grid of {} places is not {}^2",
+            map.grid.len(),
+            map.cells
+        ));
     }
     let mut svg = String::new();
     {
@@ -65,23 +69,32 @@ fn render(map: &CategoryMap, side: u32) -> Result<String, String> {
             .map_err(err)?;
         chart.configure_mesh().disable_mesh().draw().map_err(err)?;
         let w = map.size / map.cells as f64;
-        let cells = map.grid.iter().enumerate().filter(|(_, c)| **c >= 0).map(|(i, &c)| {
-            let (row, col) = (i / map.cells, i % map.cells);
-            let (x, y) = (col as f64 * w, row as f64 * w);
-            Rectangle::new([(x, y), (x + w, y + w)], PALETTE[c as usize % PALETTE.len()].filled())
-        });
+        let cells = map
+            .grid
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| **c >= 0)
+            .map(|(i, &c)| {
+                let (row, col) = (i / map.cells, i % map.cells);
+                let (x, y) = (col as f64 * w, row as f64 * w);
+                Rectangle::new(
+                    [(x, y), (x + w, y + w)],
+                    PALETTE[c as usize % PALETTE.len()].filled(),
+                )
+            });
         chart.draw_series(cells).map_err(err)?;
         chart
-            .draw_series(
-                map.outlines
-                    .iter()
-                    .map(|&(x0, y0, x1, y1)| Rectangle::new([(x0, y0), (x1, y1)], BLACK.stroke_width(2))),
-            )
+            .draw_series(map.outlines.iter().map(|&(x0, y0, x1, y1)| {
+                Rectangle::new([(x0, y0), (x1, y1)], BLACK.stroke_width(2))
+            }))
             .map_err(err)?;
         for (i, label) in map.labels.iter().enumerate() {
             let y = 40 + 26 * i as i32;
             right
-                .draw(&Rectangle::new([(10, y), (28, y + 18)], PALETTE[i % PALETTE.len()].filled()))
+                .draw(&Rectangle::new(
+                    [(10, y), (28, y + 18)],
+                    PALETTE[i % PALETTE.len()].filled(),
+                ))
                 .map_err(err)?;
             right
                 .draw(&Text::new(label.clone(), (36, y + 2), ("sans-serif", 15)))

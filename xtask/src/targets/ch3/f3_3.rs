@@ -126,7 +126,12 @@ impl Target for ClusterMap {
         )
     }
 
-    fn report(&self, mode: Mode, cells: &[(CellSpec, CellOutput)], out_dir: &Path) -> Result<ReportSection, Error> {
+    fn report(
+        &self,
+        mode: Mode,
+        cells: &[(CellSpec, CellOutput)],
+        out_dir: &Path,
+    ) -> Result<ReportSection, Error> {
         let (runs, episodes) = scale(mode);
         let report_err = |message: String| Error::Report {
             target: "F3.3".into(),
@@ -134,10 +139,16 @@ impl Target for ClusterMap {
         };
         let mut outs = Vec::new();
         for (spec, output) in cells {
-            outs.push(from_json::<Output>(&format!("output of {}", spec.id), output)?);
+            outs.push(from_json::<Output>(
+                &format!("output of {}", spec.id),
+                output,
+            )?);
         }
         let first = outs.first().ok_or_else(|| report_err("no cells".into()))?;
-        let finals: Vec<f64> = outs.iter().map(|o| f64::from(o.clusters.last().copied().unwrap_or(0))).collect();
+        let finals: Vec<f64> = outs
+            .iter()
+            .map(|o| f64::from(o.clusters.last().copied().unwrap_or(0)))
+            .collect();
         let final_mean = mean(finals.iter().copied());
         // Episode by which both overlap clusters exist, per run.
         let overlap_episode: Vec<Option<u32>> = outs
@@ -165,7 +176,12 @@ impl Target for ClusterMap {
             .iter()
             .map(|o| {
                 let k = f64::from(o.clusters.last().copied().unwrap_or(0)).max(1.0);
-                let at = o.clusters.get(early as usize).or(o.clusters.last()).copied().unwrap_or(0);
+                let at = o
+                    .clusters
+                    .get(early as usize)
+                    .or(o.clusters.last())
+                    .copied()
+                    .unwrap_or(0);
                 f64::from(at) / k
             })
             .collect();
@@ -182,7 +198,10 @@ impl Target for ClusterMap {
             "episode by which the overlap clusters exist".into(),
             "after episode 6 (Fig. 3.4)".into(),
             match median {
-                Some(m) => format!("median episode {m} ({} of {runs} runs found both)", found.len()),
+                Some(m) => format!(
+                    "median episode {m} ({} of {runs} runs found both)",
+                    found.len()
+                ),
                 None => format!("not found in any of {runs} runs"),
             },
             format!("{runs} runs"),
@@ -202,13 +221,23 @@ impl Target for ClusterMap {
             ),
             Claim::new(
                 "overlapping regions are distinguished as separate clusters within the first episodes (after episode 6)",
-                format!("in at least half the runs both overlap clusters ({}) exist, with a median episode of at most {early}", OVERLAPS.join(", ")),
+                format!(
+                    "in at least half the runs both overlap clusters ({}) exist, with a median episode of at most {early}",
+                    OVERLAPS.join(", ")
+                ),
                 found.len() * 2 >= outs.len() && median.is_some_and(|m| m <= early),
-                format!("found in {} of {} runs; episodes {:?}", found.len(), outs.len(), found),
+                format!(
+                    "found in {} of {} runs; episodes {:?}",
+                    found.len(),
+                    outs.len(),
+                    found
+                ),
             ),
             Claim::new(
                 "the clusters were mostly identified during the early episodes",
-                format!("on average at least 90 % of the final clusters exist after episode {early}"),
+                format!(
+                    "on average at least 90 % of the final clusters exist after episode {early}"
+                ),
                 early_share >= 0.9,
                 format!("{} %", sig(100.0 * early_share, 3)),
             ),
@@ -217,21 +246,42 @@ impl Target for ClusterMap {
         // Clusters per episode (F3.4), mean over runs.
         let len = outs.iter().map(|o| o.clusters.len()).max().unwrap_or(0);
         let per_episode: Vec<f64> = (0..len)
-            .map(|e| mean(outs.iter().filter_map(|o| o.clusters.get(e)).map(|&k| f64::from(k))))
+            .map(|e| {
+                mean(
+                    outs.iter()
+                        .filter_map(|o| o.clusters.get(e))
+                        .map(|&k| f64::from(k)),
+                )
+            })
             .collect();
         let episodes_axis: Vec<f64> = (1..=len).map(|e| e as f64).collect();
-        let table = Table::from_columns(&[("episode", &episodes_axis), ("mean_clusters", &per_episode)]).map_err(report_err)?;
-        let mut files = table.write(out_dir, "clusters_per_episode").map(|f| f.to_vec())?;
+        let table =
+            Table::from_columns(&[("episode", &episodes_axis), ("mean_clusters", &per_episode)])
+                .map_err(report_err)?;
+        let mut files = table
+            .write(out_dir, "clusters_per_episode")
+            .map(|f| f.to_vec())?;
         let shown = len.min(30);
         let mut series = vec![Series {
             label: format!("ours, mean of {runs} runs"),
-            points: episodes_axis.iter().copied().zip(per_episode.iter().copied()).take(shown).collect(),
+            points: episodes_axis
+                .iter()
+                .copied()
+                .zip(per_episode.iter().copied())
+                .take(shown)
+                .collect(),
             style: Style::Line,
             colour: Colour::Palette(0),
         }];
         series.push(Series {
             label: "run 0".into(),
-            points: first.clusters.iter().enumerate().take(shown).map(|(e, &k)| ((e + 1) as f64, f64::from(k))).collect(),
+            points: first
+                .clusters
+                .iter()
+                .enumerate()
+                .take(shown)
+                .map(|(e, &k)| ((e + 1) as f64, f64::from(k)))
+                .collect(),
             style: Style::Markers,
             colour: Colour::Palette(1),
         });
@@ -261,8 +311,17 @@ impl Target for ClusterMap {
                 size: layout.size,
                 cells: MAP_CELLS as usize,
                 grid: grid.clone(),
-                labels: first.patterns.iter().enumerate().map(|(i, p)| format!("{} {}", i + 1, pattern_label(p))).collect(),
-                outlines: layout.obstacles.iter().map(|r| (r.min.x, r.min.y, r.max.x, r.max.y)).collect(),
+                labels: first
+                    .patterns
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| format!("{} {}", i + 1, pattern_label(p)))
+                    .collect(),
+                outlines: layout
+                    .obstacles
+                    .iter()
+                    .map(|r| (r.min.x, r.min.y, r.max.x, r.max.y))
+                    .collect(),
             };
             write_map_svg(&out_dir.join("fig3_3.svg"), &map, 560)?;
             figures.insert(
@@ -276,7 +335,9 @@ impl Target for ClusterMap {
             let cells_x: Vec<f64> = (0..grid.len()).map(|i| (i % side) as f64).collect();
             let cells_y: Vec<f64> = (0..grid.len()).map(|i| (i / side) as f64).collect();
             let cats: Vec<f64> = grid.iter().map(|&c| f64::from(c)).collect();
-            let t = Table::from_columns(&[("col", &cells_x), ("row", &cells_y), ("cluster", &cats)]).map_err(report_err)?;
+            let t =
+                Table::from_columns(&[("col", &cells_x), ("row", &cells_y), ("cluster", &cats)])
+                    .map_err(report_err)?;
             files.extend(t.write(out_dir, "cluster_map")?);
         }
         let diverged = outs.iter().filter(|o| o.diverged_at.is_some()).count();
@@ -286,13 +347,21 @@ impl Target for ClusterMap {
              for run 0, the world divided into {MAP_CELLS} x {MAP_CELLS} places, each coloured by the cluster \
              its observations were assigned to most often over the whole run. Clusters of run 0: {}. \
              Runs that diverged: {diverged}.",
-            first.patterns.iter().enumerate().map(|(i, p)| format!("{} = {}", i + 1, pattern_label(p))).collect::<Vec<_>>().join(", ")
+            first
+                .patterns
+                .iter()
+                .enumerate()
+                .map(|(i, p)| format!("{} = {}", i + 1, pattern_label(p)))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
         Ok(ReportSection {
             id: self.id().into(),
             title: self.title().into(),
             computed,
-            runs: format!("{runs} runs x {episodes} episodes (the thesis's figures show single runs)"),
+            runs: format!(
+                "{runs} runs x {episodes} episodes (the thesis's figures show single runs)"
+            ),
             comparison,
             tables: vec![],
             claims,

@@ -4,6 +4,10 @@
 //! steps to goal with and without the learned priors (F3.6), and the map of
 //! where each cluster was sensed (F3.3).
 
+// The tables here are indexed by (trace rule, eps, episode, task) at once;
+// index loops say that more plainly than nested zips.
+#![allow(clippy::needless_range_loop)]
+
 use cluster::adaptive::ClusterParams;
 use cluster::discovery::{AuxiliaryTaskDiscovery, DiscoveryParams, GoalRule};
 use cluster::pattern::{FeaturePattern, Want};
@@ -155,7 +159,10 @@ fn err(e: impl std::fmt::Display) -> String {
 
 /// The demon learning the cluster whose rounded centroid is `pattern`
 /// (the most populous, if several), if discovered.
-fn find_task<'a>(agent: &'a AuxiliaryTaskDiscovery, pattern: &FeaturePattern) -> Option<&'a LinearQ> {
+fn find_task<'a>(
+    agent: &'a AuxiliaryTaskDiscovery,
+    pattern: &FeaturePattern,
+) -> Option<&'a LinearQ> {
     let clusters = agent.clustering().clusters();
     (0..clusters.len())
         .filter(|&c| FeaturePattern::rounded(clusters[c].mean()) == *pattern)
@@ -195,11 +202,18 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
         goal_rule: GoalRule::RoundedCentroid,
         max_auxiliary: None,
     };
-    let first = rl_core::eval::non_goal_start(&mut world, &primary, 10_000, &mut env_rng).map_err(err)?;
-    let mut agent =
-        AuxiliaryTaskDiscovery::new(task_pattern(0), SensorWorld::ACTIONS, dim, params, &first.fe)
-            .map_err(err)?;
-    let eval_params = EvalParams::new(cfg.eval_trials as usize, cfg.eval_steps as usize).map_err(err)?;
+    let first =
+        rl_core::eval::non_goal_start(&mut world, &primary, 10_000, &mut env_rng).map_err(err)?;
+    let mut agent = AuxiliaryTaskDiscovery::new(
+        task_pattern(0),
+        SensorWorld::ACTIONS,
+        dim,
+        params,
+        &first.fe,
+    )
+    .map_err(err)?;
+    let eval_params =
+        EvalParams::new(cfg.eval_trials as usize, cfg.eval_steps as usize).map_err(err)?;
     let mut out = RunOutput {
         clusters: Vec::with_capacity(cfg.episodes as usize),
         steps: Vec::with_capacity(cfg.episodes as usize),
@@ -228,10 +242,21 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
             discovered[t] = values[t].is_some();
             // Each evaluation has its own stream: it never shifts the
             // behaviour's random numbers.
-            let mut rng = seed.child("eval").index(u64::from(episode)).index(t as u64).rng();
+            let mut rng = seed
+                .child("eval")
+                .index(u64::from(episode))
+                .index(t as u64)
+                .rng();
             let mut w = eval_world.clone();
-            returns[t] = average_return(&mut w, &FeatureGoal(task_pattern(t)), &features, q, eval_params, &mut rng)
-                .map_err(err)?;
+            returns[t] = average_return(
+                &mut w,
+                &FeatureGoal(task_pattern(t)),
+                &features,
+                q,
+                eval_params,
+                &mut rng,
+            )
+            .map_err(err)?;
         }
         Ok(EvalPoint {
             episode,
@@ -252,7 +277,8 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
         let mut s = if episode == 0 {
             first.clone()
         } else {
-            rl_core::eval::non_goal_start(&mut world, &primary, 10_000, &mut env_rng).map_err(err)?
+            rl_core::eval::non_goal_start(&mut world, &primary, 10_000, &mut env_rng)
+                .map_err(err)?
         };
         let before = agent.clustering().len();
         let mut sensed = agent.start_episode(&s.fe).map_err(err)?;
@@ -264,12 +290,28 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
             // learning loop, whether a TD error or an action value, ends
             // the run and is recorded: it is never silently cut.
             let learned = (|| -> Result<_, LoopError> {
-                agent.primary().q.q_values_into(&x, &mut qv).map_err(LoopError::from)?;
-                let a = behaviour.select(&qv, &mut policy_rng).map_err(LoopError::from)?;
+                agent
+                    .primary()
+                    .q
+                    .q_values_into(&x, &mut qv)
+                    .map_err(LoopError::from)?;
+                let a = behaviour
+                    .select(&qv, &mut policy_rng)
+                    .map_err(LoopError::from)?;
                 let step = world.step(a, &mut env_rng).map_err(LoopError::from)?;
-                features.write(&step.state, &mut x2).map_err(LoopError::from)?;
+                features
+                    .write(&step.state, &mut x2)
+                    .map_err(LoopError::from)?;
                 let o = agent
-                    .observe(&sensed, &x, a, &step.state.fe, &x2, step.events, step.status)
+                    .observe(
+                        &sensed,
+                        &x,
+                        a,
+                        &step.state.fe,
+                        &x2,
+                        step.events,
+                        step.status,
+                    )
                     .map_err(|e| match e {
                         cluster::ClusterError::Rl(e) => LoopError::from(e),
                         other => LoopError::Failed(other.to_string()),
@@ -287,7 +329,12 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
                         .enumerate()
                         .map(|(i, d)| (i, d.q.weights().iter().fold(0.0f64, |m, w| m.max(w.abs()))))
                         .max_by(|a, b| a.1.total_cmp(&b.1))
-                        .map(|(i, w)| format!("demon {i} ({:?}), max |w| {w:e}", agent.horde().demons()[i].task.cluster()))
+                        .map(|(i, w)| {
+                            format!(
+                                "demon {i} ({:?}), max |w| {w:e}",
+                                agent.horde().demons()[i].task.cluster()
+                            )
+                        })
                         .unwrap_or_default();
                     out.diverged = Some(Divergence {
                         episode,
@@ -319,7 +366,8 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
         }
         agent.end_episode();
         let k = agent.clustering().len();
-        out.created_episode.extend(std::iter::repeat_n(episode, k - before.min(k)));
+        out.created_episode
+            .extend(std::iter::repeat_n(episode, k - before.min(k)));
         out.clusters.push(k as u32);
         out.steps.push(steps);
     }
@@ -331,7 +379,8 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, String> {
         .map(|&n| n as f64 / sensed_count.max(1) as f64)
         .collect();
     for c in agent.clustering().clusters() {
-        out.patterns.push(FeaturePattern::rounded(c.mean()).to_string());
+        out.patterns
+            .push(FeaturePattern::rounded(c.mean()).to_string());
         out.members.push(c.members());
     }
     if cfg.priors {
@@ -364,7 +413,12 @@ fn map_cell(s: &SensorState, size: f64, side: usize) -> usize {
 /// own task (epsilon-greedy on its values, Q(lambda) learning), from zero
 /// values and from the values learned off policy in the run. Both variants
 /// start from the same state with the same random stream.
-fn priors(cfg: &RunConfig, agent: &AuxiliaryTaskDiscovery, seed: Seed, dim: usize) -> Result<PriorsResult, String> {
+fn priors(
+    cfg: &RunConfig,
+    agent: &AuxiliaryTaskDiscovery,
+    seed: Seed,
+    dim: usize,
+) -> Result<PriorsResult, String> {
     let features = SensorFeatures::thesis();
     let behaviour = EpsilonGreedy::new(cfg.epsilon).map_err(err)?;
     let values = reported_values(agent);
@@ -386,11 +440,14 @@ fn priors(cfg: &RunConfig, agent: &AuxiliaryTaskDiscovery, seed: Seed, dim: usiz
             let mut learner = QLambda::new(params, &q);
             let mut rng = seed.child("priors").index(t as u64).rng();
             let mut world = SensorWorld::thesis();
-            let mut s = rl_core::eval::non_goal_start(&mut world, &task, 10_000, &mut rng).map_err(err)?;
+            let mut s =
+                rl_core::eval::non_goal_start(&mut world, &task, 10_000, &mut rng).map_err(err)?;
             let mut steps = 0u32;
             while steps < cfg.max_steps {
                 let x = features.features(&s).map_err(err)?;
-                let a = behaviour.select(&q.q_values(&x).map_err(err)?, &mut rng).map_err(err)?;
+                let a = behaviour
+                    .select(&q.q_values(&x).map_err(err)?, &mut rng)
+                    .map_err(err)?;
                 let step = world.step(a, &mut rng).map_err(err)?;
                 let reward = task.reward(&Transition {
                     state: &s,
@@ -399,10 +456,23 @@ fn priors(cfg: &RunConfig, agent: &AuxiliaryTaskDiscovery, seed: Seed, dim: usiz
                     events: step.events,
                 });
                 let done = task.is_goal(&step.state);
-                let status = if done { EpisodeStatus::Terminated } else { EpisodeStatus::Running };
+                let status = if done {
+                    EpisodeStatus::Terminated
+                } else {
+                    EpisodeStatus::Running
+                };
                 let x2 = features.features(&step.state).map_err(err)?;
                 learner
-                    .update(&mut q, &Experience { x: &x, action: a, reward, x_next: &x2, status })
+                    .update(
+                        &mut q,
+                        &Experience {
+                            x: &x,
+                            action: a,
+                            reward,
+                            x_next: &x2,
+                            status,
+                        },
+                    )
                     .map_err(err)?;
                 steps += 1;
                 s = step.state;
@@ -422,7 +492,9 @@ fn priors(cfg: &RunConfig, agent: &AuxiliaryTaskDiscovery, seed: Seed, dim: usiz
 
 /// Mean of `values` (0 for none).
 pub fn mean(values: impl IntoIterator<Item = f64>) -> f64 {
-    let (s, n) = values.into_iter().fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    let (s, n) = values
+        .into_iter()
+        .fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
     if n == 0 { 0.0 } else { s / n as f64 }
 }
 
@@ -508,7 +580,11 @@ mod probe {
                 map_cells: 0,
             };
             let t0 = std::time::Instant::now();
-            let out = run(&cfg, Seed::root(1).child("T3.2").child("nocut_eps=0.5_run=1")).unwrap();
+            let out = run(
+                &cfg,
+                Seed::root(1).child("T3.2").child("nocut_eps=0.5_run=1"),
+            )
+            .unwrap();
             let steps: u64 = out.steps.iter().map(|&s| u64::from(s)).sum();
             println!(
                 "eps {eps} n {n} v0 {v0}: {:.2}s, {} steps ({:.0} ns/step), clusters {:?} patterns {:?}, last steps {:?}, evals {:?}, priors {:?}",

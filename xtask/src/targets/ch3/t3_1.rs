@@ -127,9 +127,15 @@ impl Target for ClusterCounts {
         )
     }
 
-    fn report(&self, mode: Mode, cells: &[(CellSpec, CellOutput)], out_dir: &Path) -> Result<ReportSection, Error> {
+    fn report(
+        &self,
+        mode: Mode,
+        cells: &[(CellSpec, CellOutput)],
+        out_dir: &Path,
+    ) -> Result<ReportSection, Error> {
         let (runs, episodes) = scale(mode);
-        let mut by_config: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); TOLERANCES.len()]; SEED_VARIANCES.len()];
+        let mut by_config: Vec<Vec<Vec<f64>>> =
+            vec![vec![Vec::new(); TOLERANCES.len()]; SEED_VARIANCES.len()];
         let mut patterns_seen: Vec<String> = Vec::new();
         let mut freq: Vec<Vec<f64>> = vec![Vec::new(); 4];
         let mut diverged = 0usize;
@@ -161,7 +167,9 @@ impl Target for ClusterCounts {
         header.extend(TOLERANCES.iter().map(|n| format!("n = {n}: thesis / ours")));
         let header_refs: Vec<&str> = header.iter().map(String::as_str).collect();
         let mut comparison = MdTable::new(
-            format!("Mean number of clusters at the end of each run (ours: mean +- standard error over {runs} runs x {episodes} episodes; thesis: 50 x 1000)."),
+            format!(
+                "Mean number of clusters at the end of each run (ours: mean +- standard error over {runs} runs x {episodes} episodes; thesis: 50 x 1000)."
+            ),
             &header_refs,
         );
         for (i, &v0) in SEED_VARIANCES.iter().enumerate() {
@@ -178,8 +186,14 @@ impl Target for ClusterCounts {
         }
 
         // Claims.
-        let low: Vec<f64> = (0..3).flat_map(|i| (0..3).map(move |j| (i, j))).map(|(i, j)| ours[i][j]).collect();
-        let high: Vec<f64> = (0..3).flat_map(|i| (4..6).map(move |j| (i, j))).map(|(i, j)| ours[i][j]).collect();
+        let low: Vec<f64> = (0..3)
+            .flat_map(|i| (0..3).map(move |j| (i, j)))
+            .map(|(i, j)| ours[i][j])
+            .collect();
+        let high: Vec<f64> = (0..3)
+            .flat_map(|i| (4..6).map(move |j| (i, j)))
+            .map(|(i, j)| ours[i][j])
+            .collect();
         let low_min = low.iter().copied().fold(f64::INFINITY, f64::min);
         let high_max = high.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let n11: Vec<f64> = (0..3).map(|i| ours[i][3]).collect();
@@ -187,7 +201,11 @@ impl Target for ClusterCounts {
         let spread_v0 = (0..TOLERANCES.len())
             .map(|j| {
                 let col: Vec<f64> = (0..3).map(|i| ours[i][j]).collect();
-                let (lo, hi) = col.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+                let (lo, hi) = col
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                        (a.min(v), b.max(v))
+                    });
                 hi - lo
             })
             .fold(0.0f64, f64::max);
@@ -205,14 +223,20 @@ impl Target for ClusterCounts {
                 format!(
                     "largest mean for n >= 1.5: {}; means at n = 1.1: {}",
                     sig(high_max, 3),
-                    n11.iter().map(|v| sig(*v, 3)).collect::<Vec<_>>().join(", ")
+                    n11.iter()
+                        .map(|v| sig(*v, 3))
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             ),
             Claim::new(
                 "the clustering is more or less independent of the seed variance",
                 "for every n, the means over the three seed variances differ by at most 1 cluster",
                 spread_v0 <= 1.0,
-                format!("largest difference across seed variances: {}", sig(spread_v0, 3)),
+                format!(
+                    "largest difference across seed variances: {}",
+                    sig(spread_v0, 3)
+                ),
             ),
         ];
 
@@ -222,20 +246,34 @@ impl Target for ClusterCounts {
             columns.push((format!("ours_v0={v0}"), ours[i].clone()));
             columns.push((format!("thesis_v0={v0}"), THESIS[i].to_vec()));
         }
-        let cols: Vec<(&str, &[f64])> = columns.iter().map(|(n, v)| (n.as_str(), v.as_slice())).collect();
-        let table = Table::from_columns(&cols).map_err(|message| Error::Report { target: self.id().into(), message })?;
+        let cols: Vec<(&str, &[f64])> = columns
+            .iter()
+            .map(|(n, v)| (n.as_str(), v.as_slice()))
+            .collect();
+        let table = Table::from_columns(&cols).map_err(|message| Error::Report {
+            target: self.id().into(),
+            message,
+        })?;
         let files = table.write(out_dir, "clusters").map(|f| f.to_vec())?;
         let mut series = Vec::new();
         for (i, &v0) in SEED_VARIANCES.iter().enumerate() {
             series.push(Series {
                 label: format!("ours, seed variance {v0}"),
-                points: TOLERANCES.iter().copied().zip(ours[i].iter().copied()).collect(),
+                points: TOLERANCES
+                    .iter()
+                    .copied()
+                    .zip(ours[i].iter().copied())
+                    .collect(),
                 style: Style::Line,
                 colour: Colour::Palette(i),
             });
             series.push(Series {
                 label: format!("thesis, seed variance {v0}"),
-                points: TOLERANCES.iter().copied().zip(THESIS[i].iter().copied()).collect(),
+                points: TOLERANCES
+                    .iter()
+                    .copied()
+                    .zip(THESIS[i].iter().copied())
+                    .collect(),
                 style: Style::Markers,
                 colour: Colour::Palette(i),
             });
@@ -287,7 +325,9 @@ impl Target for ClusterCounts {
             id: self.id().into(),
             title: self.title().into(),
             computed,
-            runs: format!("{runs} runs x {episodes} episodes per configuration, 18 configurations (thesis: 50 x 1000)"),
+            runs: format!(
+                "{runs} runs x {episodes} episodes per configuration, 18 configurations (thesis: 50 x 1000)"
+            ),
             comparison,
             tables: vec![],
             claims,

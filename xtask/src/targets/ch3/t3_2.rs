@@ -3,6 +3,10 @@
 //! steps to goal with and without the priors learned off policy (Fig. 3.6).
 //! Run with and without the Watkins cut, which the thesis does not specify.
 
+// The tables here are indexed by (trace rule, eps, episode, task) at once;
+// index loops say that more plainly than nested zips.
+#![allow(clippy::needless_range_loop)]
+
 use std::path::Path;
 
 use rl_core::seed::Seed;
@@ -23,9 +27,24 @@ pub const EPSILONS: [f64; 3] = [0.1, 0.5, 0.9];
 pub const EPISODES: [u32; 4] = [0, 100, 300, 1000];
 /// Table 3.2: `THESIS[eps][episode][task]`.
 pub const THESIS: [[[f64; 3]; 4]; 3] = [
-    [[-2490.0, -2571.0, -2247.0], [-433.3, 276.5, -64.11], [1634.0, 689.9, 1758.0], [3128.0, 766.8, 2244.0]],
-    [[-2453.0, -2414.0, -2168.0], [-1107.0, 1180.0, 780.1], [824.8, 1954.0, 1332.0], [1031.0, 2247.0, 2430.0]],
-    [[-2463.0, -2280.0, -2186.0], [-275.7, 2423.0, 1351.0], [1055.0, 2884.0, 1914.0], [1316.0, 3075.0, 2226.0]],
+    [
+        [-2490.0, -2571.0, -2247.0],
+        [-433.3, 276.5, -64.11],
+        [1634.0, 689.9, 1758.0],
+        [3128.0, 766.8, 2244.0],
+    ],
+    [
+        [-2453.0, -2414.0, -2168.0],
+        [-1107.0, 1180.0, 780.1],
+        [824.8, 1954.0, 1332.0],
+        [1031.0, 2247.0, 2430.0],
+    ],
+    [
+        [-2463.0, -2280.0, -2186.0],
+        [-275.7, 2423.0, 1351.0],
+        [1055.0, 2884.0, 1914.0],
+        [1316.0, 3075.0, 2226.0],
+    ],
 ];
 
 fn scale(mode: Mode) -> (u32, u32) {
@@ -65,11 +84,14 @@ pub struct Output {
     pub diverged: Option<Divergence>,
 }
 
+/// Initial steps to goal over runs: (without priors, with priors).
+type StepsPair = (Vec<f64>, Vec<f64>);
+
 struct Collected {
     /// `[watkins][eps][episode][task]` -> returns over runs.
     returns: Vec<Vec<Vec<Vec<Vec<f64>>>>>,
     /// `[watkins][eps][task]` -> (without, with) steps over runs.
-    priors: Vec<Vec<Vec<(Vec<f64>, Vec<f64>)>>>,
+    priors: Vec<Vec<Vec<StepsPair>>>,
     /// `[watkins][eps][task]` -> runs in which the task had been discovered by the last evaluation.
     discovered: Vec<Vec<Vec<u32>>>,
     /// `[watkins][eps]` -> episodes at which runs diverged.
@@ -98,7 +120,11 @@ impl Target for TaskReturns {
                         episodes,
                         watkins,
                         max_steps: 5000,
-                        eval_at: EPISODES.iter().copied().filter(|&e| e <= episodes).collect(),
+                        eval_at: EPISODES
+                            .iter()
+                            .copied()
+                            .filter(|&e| e <= episodes)
+                            .collect(),
                         eval_trials: 100,
                         eval_steps: 100,
                         priors: true,
@@ -136,9 +162,18 @@ impl Target for TaskReturns {
         )
     }
 
-    fn report(&self, mode: Mode, cells: &[(CellSpec, CellOutput)], out_dir: &Path) -> Result<ReportSection, Error> {
+    fn report(
+        &self,
+        mode: Mode,
+        cells: &[(CellSpec, CellOutput)],
+        out_dir: &Path,
+    ) -> Result<ReportSection, Error> {
         let (runs, episodes) = scale(mode);
-        let eval_eps: Vec<u32> = EPISODES.iter().copied().filter(|&e| e <= episodes).collect();
+        let eval_eps: Vec<u32> = EPISODES
+            .iter()
+            .copied()
+            .filter(|&e| e <= episodes)
+            .collect();
         let mut col = Collected {
             returns: vec![vec![vec![vec![Vec::new(); 3]; eval_eps.len()]; 3]; 2],
             priors: vec![vec![vec![(Vec::new(), Vec::new()); 3]; 3]; 2],
@@ -149,7 +184,9 @@ impl Target for TaskReturns {
             let c: Cell = spec.config_as()?;
             let o: Output = from_json(&format!("output of {}", spec.id), output)?;
             let w = usize::from(c.watkins);
-            let Some(e) = EPSILONS.iter().position(|&x| x == c.epsilon) else { continue };
+            let Some(e) = EPSILONS.iter().position(|&x| x == c.epsilon) else {
+                continue;
+            };
             // A diverged run has no complete evaluations: it is counted,
             // not averaged.
             let (Some(priors), None) = (&o.priors, &o.diverged) else {
@@ -182,7 +219,13 @@ impl Target for TaskReturns {
                  (ours: mean +- standard error over the runs of {runs} that did not diverge, no Watkins cut; \
                  the thesis: 30 runs, cut unspecified). Our runs stop at episode {episodes}."
             ),
-            &["eps", "episode", "primary: thesis / ours", "light: thesis / ours", "rough: thesis / ours"],
+            &[
+                "eps",
+                "episode",
+                "primary: thesis / ours",
+                "light: thesis / ours",
+                "rough: thesis / ours",
+            ],
         );
         for (e, &eps) in EPSILONS.iter().enumerate() {
             for (k, &ep) in eval_eps.iter().enumerate() {
@@ -225,7 +268,10 @@ impl Target for TaskReturns {
         );
         for w in 0..2 {
             for (e, &eps) in EPSILONS.iter().enumerate() {
-                let mut row = vec![eps.to_string(), if w == 1 { "yes" } else { "no" }.to_string()];
+                let mut row = vec![
+                    eps.to_string(),
+                    if w == 1 { "yes" } else { "no" }.to_string(),
+                ];
                 for t in 0..3 {
                     let (a, b) = &col.priors[w][e][t];
                     row.push(format!("{} / {}", sig(m(a), 4), sig(m(b), 4)));
@@ -247,7 +293,13 @@ impl Target for TaskReturns {
                     let first = m(&col.returns[w][e][0][t]);
                     let end = m(&col.returns[w][e][last][t]);
                     all_improved &= end > first;
-                    improved.push(format!("eps {} {}: {} -> {}", EPSILONS[e], TASKS[t], sig(first, 4), sig(end, 4)));
+                    improved.push(format!(
+                        "eps {} {}: {} -> {}",
+                        EPSILONS[e],
+                        TASKS[t],
+                        sig(first, 4),
+                        sig(end, 4)
+                    ));
                 }
             }
             claims.push(Claim::new(
@@ -258,17 +310,40 @@ impl Target for TaskReturns {
             ));
             let prim: Vec<f64> = (0..3).map(|e| m(&col.returns[w][e][last][0])).collect();
             claims.push(Claim::new(
-                format!("greedier behaviour policies give higher returns for the primary task ({rule})"),
-                format!("at episode {} the primary return is highest at eps 0.1", eval_eps[last]),
+                format!(
+                    "greedier behaviour policies give higher returns for the primary task ({rule})"
+                ),
+                format!(
+                    "at episode {} the primary return is highest at eps 0.1",
+                    eval_eps[last]
+                ),
                 prim[0] > prim[1] && prim[0] > prim[2],
-                format!("primary at eps 0.1 / 0.5 / 0.9: {}", prim.iter().map(|v| sig(*v, 4)).collect::<Vec<_>>().join(" / ")),
+                format!(
+                    "primary at eps 0.1 / 0.5 / 0.9: {}",
+                    prim.iter()
+                        .map(|v| sig(*v, 4))
+                        .collect::<Vec<_>>()
+                        .join(" / ")
+                ),
             ));
             let light: Vec<f64> = (0..3).map(|e| m(&col.returns[w][e][last][1])).collect();
             claims.push(Claim::new(
-                format!("the light task benefits from a more exploratory behaviour policy ({rule})"),
-                format!("at episode {} the light return at eps 0.9 exceeds that at eps 0.1", eval_eps[last]),
+                format!(
+                    "the light task benefits from a more exploratory behaviour policy ({rule})"
+                ),
+                format!(
+                    "at episode {} the light return at eps 0.9 exceeds that at eps 0.1",
+                    eval_eps[last]
+                ),
                 light[2] > light[0],
-                format!("light at eps 0.1 / 0.5 / 0.9: {}", light.iter().map(|v| sig(*v, 4)).collect::<Vec<_>>().join(" / ")),
+                format!(
+                    "light at eps 0.1 / 0.5 / 0.9: {}",
+                    light
+                        .iter()
+                        .map(|v| sig(*v, 4))
+                        .collect::<Vec<_>>()
+                        .join(" / ")
+                ),
             ));
         }
         let mut fewer = true;
@@ -279,7 +354,13 @@ impl Target for TaskReturns {
                     let (a, b) = &col.priors[w][e][t];
                     fewer &= m(b) < m(a);
                     if w == 0 {
-                        ev.push(format!("eps {} {}: {} -> {}", EPSILONS[e], TASKS[t], sig(m(a), 4), sig(m(b), 4)));
+                        ev.push(format!(
+                            "eps {} {}: {} -> {}",
+                            EPSILONS[e],
+                            TASKS[t],
+                            sig(m(a), 4),
+                            sig(m(b), 4)
+                        ));
                     }
                 }
             }
@@ -292,31 +373,54 @@ impl Target for TaskReturns {
         ));
 
         // Data files and figures.
-        let mut columns: Vec<(String, Vec<f64>)> = vec![("episode".into(), eval_eps.iter().map(|&e| f64::from(e)).collect())];
+        let mut columns: Vec<(String, Vec<f64>)> = vec![(
+            "episode".into(),
+            eval_eps.iter().map(|&e| f64::from(e)).collect(),
+        )];
         for w in 0..2 {
             for (e, &eps) in EPSILONS.iter().enumerate() {
                 for t in 0..3 {
                     let cut = if w == 1 { "watkins" } else { "nocut" };
                     columns.push((
                         format!("{cut}_eps={eps}_{}", TASKS[t]),
-                        (0..eval_eps.len()).map(|k| m(&col.returns[w][e][k][t])).collect(),
+                        (0..eval_eps.len())
+                            .map(|k| m(&col.returns[w][e][k][t]))
+                            .collect(),
                     ));
                 }
             }
         }
-        let cols: Vec<(&str, &[f64])> = columns.iter().map(|(n, v)| (n.as_str(), v.as_slice())).collect();
-        let table = Table::from_columns(&cols).map_err(|message| Error::Report { target: self.id().into(), message })?;
+        let cols: Vec<(&str, &[f64])> = columns
+            .iter()
+            .map(|(n, v)| (n.as_str(), v.as_slice()))
+            .collect();
+        let table = Table::from_columns(&cols).map_err(|message| Error::Report {
+            target: self.id().into(),
+            message,
+        })?;
         let mut files = table.write(out_dir, "returns").map(|f| f.to_vec())?;
         let mut pcols: Vec<(String, Vec<f64>)> = vec![("eps".into(), EPSILONS.to_vec())];
         for w in 0..2 {
             for t in 0..3 {
                 let cut = if w == 1 { "watkins" } else { "nocut" };
-                pcols.push((format!("{cut}_{}_without", TASKS[t]), (0..3).map(|e| m(&col.priors[w][e][t].0)).collect()));
-                pcols.push((format!("{cut}_{}_with", TASKS[t]), (0..3).map(|e| m(&col.priors[w][e][t].1)).collect()));
+                pcols.push((
+                    format!("{cut}_{}_without", TASKS[t]),
+                    (0..3).map(|e| m(&col.priors[w][e][t].0)).collect(),
+                ));
+                pcols.push((
+                    format!("{cut}_{}_with", TASKS[t]),
+                    (0..3).map(|e| m(&col.priors[w][e][t].1)).collect(),
+                ));
             }
         }
-        let pc: Vec<(&str, &[f64])> = pcols.iter().map(|(n, v)| (n.as_str(), v.as_slice())).collect();
-        let ptable = Table::from_columns(&pc).map_err(|message| Error::Report { target: self.id().into(), message })?;
+        let pc: Vec<(&str, &[f64])> = pcols
+            .iter()
+            .map(|(n, v)| (n.as_str(), v.as_slice()))
+            .collect();
+        let ptable = Table::from_columns(&pc).map_err(|message| Error::Report {
+            target: self.id().into(),
+            message,
+        })?;
         files.extend(ptable.write(out_dir, "priors")?);
 
         let mut figures = Vec::new();
@@ -348,7 +452,11 @@ impl Target for TaskReturns {
                         });
                     }
                     LinePlot {
-                        title: format!("{} task ({})", TASKS[t], if w == 1 { "Watkins cut" } else { "no cut" }),
+                        title: format!(
+                            "{} task ({})",
+                            TASKS[t],
+                            if w == 1 { "Watkins cut" } else { "no cut" }
+                        ),
                         x_label: "episodes".into(),
                         y_label: "average return g_k".into(),
                         log_x: false,
@@ -362,7 +470,10 @@ impl Target for TaskReturns {
             figure::write_svg(&out_dir.join(&file), &panels, (460, 400))?;
             figures.push(FigureRef {
                 file,
-                caption: format!("returns vs episodes ({}); lines: ours, markers: thesis", if w == 1 { "Watkins cut" } else { "no cut" }),
+                caption: format!(
+                    "returns vs episodes ({}); lines: ours, markers: thesis",
+                    if w == 1 { "Watkins cut" } else { "no cut" }
+                ),
             });
         }
         let panels: Vec<LinePlot> = (0..3)
@@ -379,13 +490,17 @@ impl Target for TaskReturns {
                         [
                             Series {
                                 label: format!("without priors{cut}"),
-                                points: (0..3).map(|e| (EPSILONS[e], m(&col.priors[w][e][t].0))).collect(),
+                                points: (0..3)
+                                    .map(|e| (EPSILONS[e], m(&col.priors[w][e][t].0)))
+                                    .collect(),
                                 style: if w == 0 { Style::Line } else { Style::Markers },
                                 colour: Colour::Palette(0),
                             },
                             Series {
                                 label: format!("with priors{cut}"),
-                                points: (0..3).map(|e| (EPSILONS[e], m(&col.priors[w][e][t].1))).collect(),
+                                points: (0..3)
+                                    .map(|e| (EPSILONS[e], m(&col.priors[w][e][t].1)))
+                                    .collect(),
                                 style: if w == 0 { Style::Line } else { Style::Markers },
                                 colour: Colour::Palette(1),
                             },
@@ -410,14 +525,23 @@ impl Target for TaskReturns {
                 if d.is_empty() {
                     format!("0 of {runs}")
                 } else {
-                    format!("{} of {runs} (episodes {})", d.len(), d.iter().map(u32::to_string).collect::<Vec<_>>().join(", "))
+                    format!(
+                        "{} of {runs} (episodes {})",
+                        d.len(),
+                        d.iter().map(u32::to_string).collect::<Vec<_>>().join(", ")
+                    )
                 }
             };
             diverged_table.push(vec![eps.to_string(), cell(0), cell(1)]);
         }
         tables.insert(0, diverged_table);
         let discovered: Vec<String> = (0..3)
-            .map(|e| format!("eps {}: light {}/{}, rough {}/{}", EPSILONS[e], col.discovered[0][e][1], runs, col.discovered[0][e][2], runs))
+            .map(|e| {
+                format!(
+                    "eps {}: light {}/{}, rough {}/{}",
+                    EPSILONS[e], col.discovered[0][e][1], runs, col.discovered[0][e][2], runs
+                )
+            })
             .collect();
         let computed = format!(
             "Algorithm 2 in our ch. 3 world, epsilon-greedy behaviour on the primary task, n = 1, seed \
@@ -434,7 +558,9 @@ impl Target for TaskReturns {
             id: self.id().into(),
             title: self.title().into(),
             computed,
-            runs: format!("{runs} runs x {episodes} episodes for each eps and trace rule (thesis: 30 runs x 1000 episodes)"),
+            runs: format!(
+                "{runs} runs x {episodes} episodes for each eps and trace rule (thesis: 30 runs x 1000 episodes)"
+            ),
             comparison,
             tables,
             claims,
