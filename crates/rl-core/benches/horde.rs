@@ -10,6 +10,10 @@
 //! full-length trace vector decayed and applied every step), the way a
 //! straightforward implementation of eq. 2.7-2.8 does it. Both compute the
 //! same numbers; the ratio is what docs/performance.md records.
+//!
+//! `batch_horde` is `rl_core::batch_horde::BatchHorde` on the same stream
+//! with the same parameters: one shared trace list and task-interleaved
+//! weights, bit-identical to the `Horde` (`sparse_traces`) results.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rand::RngExt;
@@ -148,6 +152,33 @@ fn bench(c: &mut Criterion) {
                 t += 1;
             })
         });
+        {
+            // The batched Horde: one shared trace list, task-interleaved
+            // weights; bit-identical results.
+            let mut batch = BatchHorde::new(ACTIONS, DIM, params()).unwrap();
+            for t in 0..k {
+                batch.add(Cell((t * 7919) % 10_000)).unwrap();
+            }
+            let mut t = 0;
+            group.bench_with_input(BenchmarkId::new("batch_horde", k), &k, |b, _| {
+                b.iter(|| {
+                    let (s, x, a) = &stream[t % STREAM];
+                    let (s2, x2, _) = &stream[t % STREAM + 1];
+                    batch
+                        .observe(&BehaviourStep {
+                            state: s,
+                            x,
+                            action: *a,
+                            next_state: s2,
+                            x_next: x2,
+                            events: Events::NONE,
+                            status: EpisodeStatus::Running,
+                        })
+                        .unwrap();
+                    t += 1;
+                })
+            });
+        }
         #[cfg(feature = "rayon")]
         {
             let mut horde = horde.clone();
@@ -202,6 +233,56 @@ fn bench(c: &mut Criterion) {
                     })
                 },
             );
+        }
+        if k == 100 {
+            // With Watkins's cut every task clears its traces on its own
+            // non-greedy actions: per-task traces get short, while the
+            // shared list needs a per-entry mask. Both, side by side.
+            let watkins = params().watkins(true);
+            let mut horde = Horde::new(ACTIONS, DIM).unwrap();
+            let mut batch = BatchHorde::new(ACTIONS, DIM, watkins).unwrap();
+            for t in 0..k {
+                horde.add(Cell((t * 7919) % 10_000), watkins).unwrap();
+                batch.add(Cell((t * 7919) % 10_000)).unwrap();
+            }
+            let mut t = 0;
+            group.bench_with_input(BenchmarkId::new("sparse_traces_watkins", k), &k, |b, _| {
+                b.iter(|| {
+                    let (s, x, a) = &stream[t % STREAM];
+                    let (s2, x2, _) = &stream[t % STREAM + 1];
+                    horde
+                        .observe(&BehaviourStep {
+                            state: s,
+                            x,
+                            action: *a,
+                            next_state: s2,
+                            x_next: x2,
+                            events: Events::NONE,
+                            status: EpisodeStatus::Running,
+                        })
+                        .unwrap();
+                    t += 1;
+                })
+            });
+            let mut t = 0;
+            group.bench_with_input(BenchmarkId::new("batch_horde_watkins", k), &k, |b, _| {
+                b.iter(|| {
+                    let (s, x, a) = &stream[t % STREAM];
+                    let (s2, x2, _) = &stream[t % STREAM + 1];
+                    batch
+                        .observe(&BehaviourStep {
+                            state: s,
+                            x,
+                            action: *a,
+                            next_state: s2,
+                            x_next: x2,
+                            events: Events::NONE,
+                            status: EpisodeStatus::Running,
+                        })
+                        .unwrap();
+                    t += 1;
+                })
+            });
         }
         if k <= 100 {
             let tasks: Vec<Cell> = (0..k).map(|t| Cell((t * 7919) % 10_000)).collect();

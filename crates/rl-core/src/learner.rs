@@ -67,8 +67,9 @@ pub enum StepScaling {
 }
 
 impl StepScaling {
+    /// The step applied to each active weight per unit of TD error.
     #[inline]
-    fn step(self, alpha: f64, active: usize) -> f64 {
+    pub(crate) fn step(self, alpha: f64, active: usize) -> f64 {
         match self {
             StepScaling::PerFeature => alpha,
             StepScaling::ByActiveCount => alpha / active.max(1) as f64,
@@ -89,7 +90,7 @@ fn check(q: &LinearQ, e: &Experience<'_>) -> Result<()> {
     Ok(())
 }
 
-fn finite_td(delta: f64) -> Result<f64> {
+pub(crate) fn finite_td(delta: f64) -> Result<f64> {
     if delta.is_finite() {
         Ok(delta)
     } else {
@@ -279,6 +280,11 @@ impl QLambdaParams {
     /// Whether Watkins's cut is on.
     pub fn is_watkins(&self) -> bool {
         self.watkins
+    }
+
+    /// The magnitude below which trace entries are dropped.
+    pub fn threshold(&self) -> TraceThreshold {
+        self.trace_threshold
     }
 }
 

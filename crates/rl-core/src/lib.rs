@@ -15,7 +15,11 @@
 //!   traces (eq. 2.5-2.8), optional Watkins cut; [`traces`].
 //! - [`policy`]: greedy with uniform tie-break, epsilon-greedy, softmax,
 //!   epsilon-beta-greedy advice.
-//! - [`horde`]: many tasks learned off policy from one behaviour stream.
+//! - [`horde`]: many tasks learned off policy from one behaviour stream;
+//!   [`batch_horde`]: the same for tasks sharing one set of Q(lambda)
+//!   hyperparameters, with one shared trace list and task-interleaved
+//!   weights (bit-identical to `horde`, several times cheaper per task
+//!   from about ten tasks on).
 //! - [`eval`]: greedy roll-out evaluation (eq. 3.6), `Ge`, steps to goal.
 //! - [`seed`]: a tree of independent ChaCha streams from one root seed.
 //! - [`params`]: checked hyperparameters; [`persist`]: save/load with a
@@ -52,6 +56,7 @@
 //! # Ok::<(), rl_core::RlError>(())
 //! ```
 
+pub mod batch_horde;
 pub mod env;
 pub mod error;
 pub mod eval;
@@ -77,6 +82,7 @@ pub use value::LinearQ;
 
 /// The items most programs need, for `use rl_core::prelude::*`.
 pub mod prelude {
+    pub use crate::batch_horde::BatchHorde;
     pub use crate::env::{Environment, EpisodeStatus, Events, Step, Transition};
     pub use crate::error::{Result, RlError};
     pub use crate::eval::{EvalParams, average_return, ge};

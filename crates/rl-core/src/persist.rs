@@ -78,6 +78,11 @@ impl<T: Serialize + DeserializeOwned> Persist for crate::horde::Horde<T> {
     const SCHEMA: u16 = 1;
 }
 
+impl<T: Serialize + DeserializeOwned> Persist for crate::batch_horde::BatchHorde<T> {
+    const KIND: &'static str = "rl-core/BatchHorde";
+    const SCHEMA: u16 = 1;
+}
+
 fn bincode_config() -> bincode::config::Configuration {
     bincode::config::standard()
 }

@@ -74,6 +74,11 @@ impl SparseTraces {
         self.factor
     }
 
+    /// The magnitude below which an entry is dropped.
+    pub fn threshold(&self) -> f64 {
+        self.threshold
+    }
+
     /// Number of non-zero traces.
     #[inline]
     pub fn len(&self) -> usize {
@@ -113,6 +118,20 @@ impl SparseTraces {
             self.value[*p as usize] = 1.0;
         }
         Ok(())
+    }
+
+    /// Sets the trace of weight `index` (below [`capacity`](Self::capacity))
+    /// to `value` (in (0, 1]): how `batch_horde` hands a task a private copy
+    /// of its share of the shared traces.
+    pub(crate) fn insert(&mut self, index: usize, value: f64) {
+        let p = &mut self.position[index];
+        if *p == ABSENT {
+            *p = self.index.len() as u32;
+            self.index.push(index as u32);
+            self.value.push(value);
+        } else {
+            self.value[*p as usize] = value;
+        }
     }
 
     /// Moves one step forward: every trace is multiplied by the factor

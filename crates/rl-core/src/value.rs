@@ -5,7 +5,8 @@ use crate::features::ActiveFeatures;
 use serde::{Deserialize, Serialize};
 
 /// Action counts up to this use a stack accumulator for `max_a Q(s, a)`.
-const SMALL_ACTIONS: usize = 16;
+/// (`batch_horde` mirrors the choice to reproduce the same sums bit for bit.)
+pub(crate) const SMALL_ACTIONS: usize = 16;
 
 /// `Q(s, a) = sum of w[a][i] over the active features i of s` (eq. 2.9).
 ///
