@@ -346,31 +346,30 @@ impl Target for TaskReturns {
                 ),
             ));
         }
-        let mut fewer = true;
-        let mut ev = Vec::new();
         for w in 0..2 {
+            let rule = if w == 1 { "Watkins cut" } else { "no cut" };
+            let mut fewer = true;
+            let mut ev = Vec::new();
             for e in 0..3 {
                 for t in 0..3 {
                     let (a, b) = &col.priors[w][e][t];
                     fewer &= m(b) < m(a);
-                    if w == 0 {
-                        ev.push(format!(
-                            "eps {} {}: {} -> {}",
-                            EPSILONS[e],
-                            TASKS[t],
-                            sig(m(a), 4),
-                            sig(m(b), 4)
-                        ));
-                    }
+                    ev.push(format!(
+                        "eps {} {}: {} -> {}",
+                        EPSILONS[e],
+                        TASKS[t],
+                        sig(m(a), 4),
+                        sig(m(b), 4)
+                    ));
                 }
             }
+            claims.push(Claim::new(
+                format!("Fig. 3.6: the initial number of steps to the goal is significantly reduced when the learned priors are used ({rule})"),
+                "for every task and eps the mean steps with priors are below those without",
+                fewer,
+                ev.join("; "),
+            ));
         }
-        claims.push(Claim::new(
-            "Fig. 3.6: the initial number of steps to the goal is significantly reduced when the learned priors are used",
-            "for every task, eps and trace rule the mean steps with priors are below those without",
-            fewer,
-            ev.join("; "),
-        ));
 
         // Data files and figures.
         let mut columns: Vec<(String, Vec<f64>)> = vec![(
