@@ -209,6 +209,8 @@ pub struct AdaptiveClustering {
     params: ClusterParams,
     clusters: Vec<Cluster>,
     observations: u64,
+    /// Every assignment in order, when recording is on.
+    history: Option<Vec<Assignment>>,
 }
 
 impl AdaptiveClustering {
@@ -220,7 +222,54 @@ impl AdaptiveClustering {
             params,
             clusters: Vec::new(),
             observations: 0,
+            history: None,
         })
+    }
+
+    /// Records every assignment from now on (for cluster maps such as
+    /// Fig. 3.3 and for the progression of Fig. 3.4). Memory grows by one
+    /// small entry per observation, so it is off by default.
+    ///
+    /// ```
+    /// use cluster::adaptive::{AdaptiveClustering, ClusterParams};
+    /// let mut c = AdaptiveClustering::new(1, ClusterParams::new(1.0, 0.1)?)?.with_history();
+    /// c.observe(&[0.0])?;
+    /// c.observe(&[5.0])?;
+    /// let h = c.history().unwrap();
+    /// assert_eq!(h.iter().map(|a| a.cluster).collect::<Vec<_>>(), vec![0, 1]);
+    /// assert!(h.iter().all(|a| a.seeded));
+    /// # Ok::<(), cluster::ClusterError>(())
+    /// ```
+    pub fn with_history(mut self) -> Self {
+        self.record_history();
+        self
+    }
+
+    /// Starts recording assignments in place (see [`with_history`](Self::with_history)).
+    pub fn record_history(&mut self) {
+        self.history.get_or_insert_with(Vec::new);
+    }
+
+    /// The recorded assignments, oldest first, if recording is on. Entry `i`
+    /// is what happened to the `i`-th observation since recording started.
+    pub fn history(&self) -> Option<&[Assignment]> {
+        self.history.as_deref()
+    }
+
+    /// The number of clusters after each of the first `t` recorded
+    /// observations, derived from the history (`None` without it).
+    pub fn clusters_over_time(&self) -> Option<Vec<usize>> {
+        let h = self.history.as_ref()?;
+        let start = self.clusters.len() - h.iter().filter(|a| a.seeded).count();
+        let mut k = start;
+        Some(
+            h.iter()
+                .map(|a| {
+                    k += usize::from(a.seeded);
+                    k
+                })
+                .collect(),
+        )
     }
 
     /// Length of the clustered vectors.
@@ -317,20 +366,26 @@ impl AdaptiveClustering {
         self.check(x)?;
         let t = self.observations;
         self.observations += 1;
-        if let Some(w) = self.nearest_unchecked(x) {
-            if self.clusters[w].admits(x, self.params.tolerance) {
+        let assignment = match self.nearest_unchecked(x) {
+            Some(w) if self.clusters[w].admits(x, self.params.tolerance) => {
                 self.clusters[w].absorb(x);
-                return Ok(Assignment {
+                Assignment {
                     cluster: w,
                     seeded: false,
-                });
+                }
             }
+            _ => {
+                self.clusters
+                    .push(Cluster::seed(x, self.params.seed_variance, t));
+                Assignment {
+                    cluster: self.clusters.len() - 1,
+                    seeded: true,
+                }
+            }
+        };
+        if let Some(h) = &mut self.history {
+            h.push(assignment);
         }
-        self.clusters
-            .push(Cluster::seed(x, self.params.seed_variance, t));
-        Ok(Assignment {
-            cluster: self.clusters.len() - 1,
-            seeded: true,
-        })
+        Ok(assignment)
     }
 }

@@ -349,9 +349,16 @@ impl AuxiliaryTaskDiscovery {
         self.auxiliary(cluster).map(|d| &d.q)
     }
 
-    /// Algorithm 1's state: clusters, their statistics and sizes.
+    /// Algorithm 1's state: clusters, their statistics and sizes, and the
+    /// assignment history if recording is on.
     pub fn clustering(&self) -> &AdaptiveClustering {
         &self.clustering
+    }
+
+    /// Starts recording every assignment (see
+    /// [`AdaptiveClustering::with_history`]).
+    pub fn record_history(&mut self) {
+        self.clustering.record_history();
     }
 
     /// Clusters whose tasks the cap dropped.

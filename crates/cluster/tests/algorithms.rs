@@ -217,3 +217,17 @@ fn bad_parameters_are_typed_errors() {
     assert!(AuxiliaryTaskDiscovery::new(psi.clone(), 2, 10, params(Some(0)), &[0.0]).is_err());
     assert!(AuxiliaryTaskDiscovery::new(psi, 2, 10, params(None), &[0.0, 1.0]).is_err());
 }
+
+#[test]
+fn the_history_replays_the_cluster_count() {
+    let mut c = AdaptiveClustering::new(2, ClusterParams::new(1.0, 0.1).unwrap()).unwrap();
+    c.observe(&[0.0, 0.0]).unwrap(); // before recording
+    c.record_history();
+    for x in [[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 1.0]] {
+        c.observe(&x).unwrap();
+    }
+    let h = c.history().unwrap();
+    assert_eq!(h.len(), 4);
+    assert_eq!(h.iter().map(|a| a.seeded).collect::<Vec<_>>(), vec![false, true, false, true]);
+    assert_eq!(c.clusters_over_time().unwrap(), vec![1, 2, 2, 3]);
+}
