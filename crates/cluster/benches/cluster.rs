@@ -100,24 +100,23 @@ fn alg2(c: &mut Criterion) {
         let psi = FeaturePattern::new(psi);
         let mut agent = AuxiliaryTaskDiscovery::new(psi, 9, DIM, params(), &s.fe[0]).unwrap();
         let mut sensed = agent.start_episode(&s.fe[0]).unwrap();
-        // Warm up until every pattern has its cluster and task.
-        let mut t = 0;
-        while agent.clustering().len() < k && t < 200 * STREAM {
-            let i = t % STREAM;
+        // Warm up: show every pattern once, so each has its cluster and task.
+        for (p, fe) in patterns(k, FE).iter().enumerate() {
+            let i = p % STREAM;
             sensed = agent
                 .observe(
                     &sensed,
                     &s.x[i],
                     s.a[i],
-                    &s.fe[i + 1],
+                    fe,
                     &s.x[i + 1],
                     Events::NONE,
                     EpisodeStatus::Running,
                 )
                 .unwrap()
                 .next;
-            t += 1;
         }
+        let mut t = 0;
         assert_eq!(
             agent.clustering().len(),
             k,
@@ -174,9 +173,12 @@ fn alg2(c: &mut Criterion) {
 
 fn clustering(c: &mut Criterion) {
     let mut group = c.benchmark_group("cluster_observe");
-    for len in [4usize, 64] {
-        for k in [1usize, 10, 100, 1000] {
-            let count = if len == 4 { k.min(15) } else { k };
+    // Four binary features allow at most 15 non-zero patterns.
+    for (len, ks) in [
+        (4usize, &[1usize, 5, 15][..]),
+        (64, &[1, 10, 100, 1000][..]),
+    ] {
+        for &count in ks {
             let pats = patterns(count, len);
             let mut alg =
                 AdaptiveClustering::new(len, ClusterParams::new(1.0, 0.1).unwrap()).unwrap();

@@ -228,6 +228,9 @@ fn the_history_replays_the_cluster_count() {
     }
     let h = c.history().unwrap();
     assert_eq!(h.len(), 4);
-    assert_eq!(h.iter().map(|a| a.seeded).collect::<Vec<_>>(), vec![false, true, false, true]);
+    assert_eq!(
+        h.iter().map(|a| a.seeded).collect::<Vec<_>>(),
+        vec![false, true, false, true]
+    );
     assert_eq!(c.clusters_over_time().unwrap(), vec![1, 2, 2, 3]);
 }
