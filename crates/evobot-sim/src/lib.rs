@@ -7,6 +7,12 @@
 //! - [`sensor_world`]: the ch. 3 continuous 30 x 30 world (Fig. 3.2): range
 //!   sensors, a light, a rough floor, a target region, 9 actions, and the
 //!   204-element feature vector.
+//! - [`nav_grid`]: the ch. 4 navigation grid (Fig. 4.3): 20 x 20 cells, goals
+//!   B and T, 9 actions with an 80 % / 20 % slip, bumps, tabular features.
+//! - [`mountain_car`]: the ch. 4 mountain car variant (Fig. 4.6) and the
+//!   classic car, bit-identical to Gymnasium's `MountainCar-v0`.
 
 pub mod geometry;
+pub mod mountain_car;
+pub mod nav_grid;
 pub mod sensor_world;
