@@ -2,6 +2,7 @@
 //! per target, named after its id.
 
 pub mod ch3;
+pub mod ch4;
 pub mod f5_2;
 
 use crate::reproduce::Target;
@@ -12,6 +13,7 @@ pub fn registry() -> Vec<Box<dyn Target>> {
         Box::new(ch3::t3_1::ClusterCounts),
         Box::new(ch3::f3_3::ClusterMap),
         Box::new(ch3::t3_2::TaskReturns),
+        Box::new(ch4::f4_4::NavigationReplay),
         Box::new(f5_2::SomGrowthBound),
     ]
 }

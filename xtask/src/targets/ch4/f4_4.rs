@@ -1,0 +1,359 @@
+//! F4.4 and T4.1: the secondary task of the navigation world learned off
+//! policy with transition sequences, uniform, prioritized and no replay at
+//! equal replay budgets, and G_e for each memory setting (thesis Fig. 4.4,
+//! Table 4.1).
+
+use std::path::Path;
+
+use rl_core::seed::Seed;
+use serde::{Deserialize, Serialize};
+
+use super::nav::{self, DEFAULT_MEMORY, Memory, NavConfig, NavOutput};
+use crate::Error;
+use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
+use crate::reproduce::format::sig;
+use crate::reproduce::report::Claim;
+use crate::reproduce::table::Table;
+use crate::reproduce::target::{from_json, to_json};
+use crate::reproduce::{CellOutput, CellSpec, FigureRef, MdTable, Mode, ReportSection, Target};
+
+/// Table 4.1's settings beyond the default, with the thesis's G_e.
+pub const SETTINGS: [(Memory, f64); 6] = [
+    (
+        Memory {
+            m_b: 10,
+            m_t: 1000,
+            n_v: 50,
+        },
+        1559.7,
+    ),
+    (
+        Memory {
+            m_b: 100,
+            m_t: 1000,
+            n_v: 50,
+        },
+        2509.7,
+    ),
+    (
+        Memory {
+            m_b: 1000,
+            m_t: 10,
+            n_v: 50,
+        },
+        1072.5,
+    ),
+    (
+        Memory {
+            m_b: 1000,
+            m_t: 100,
+            n_v: 50,
+        },
+        1159.2,
+    ),
+    (
+        Memory {
+            m_b: 1000,
+            m_t: 1000,
+            n_v: 10,
+        },
+        2236.6,
+    ),
+    (
+        Memory {
+            m_b: 1000,
+            m_t: 1000,
+            n_v: 100,
+        },
+        2679.5,
+    ),
+];
+/// The thesis's G_e with the default memory (mb = mt = 1000, nv = 50).
+pub const THESIS_TS: f64 = 2610.4;
+/// The thesis's G_e without replay.
+pub const THESIS_NONE: f64 = 122.9;
+/// The thesis's difficulty ratio rho.
+pub const THESIS_RHO: f64 = 0.0065;
+
+fn config(mode: Mode) -> (u32, NavConfig) {
+    let (runs, episodes, trials) = match mode {
+        Mode::Quick => (3, 150, 20),
+        Mode::Full => (50, 1000, 100),
+    };
+    (
+        runs,
+        NavConfig {
+            episodes,
+            epsilon: 0.1,
+            max_steps: 1000,
+            eval_trials: trials,
+            eval_steps: 100,
+            extra_memories: SETTINGS.iter().map(|(m, _)| *m).collect(),
+            buffer_capacity: 100_000,
+            backward_variant: true,
+        },
+    )
+}
+
+/// The F4.4 / T4.1 target.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NavigationReplay;
+
+/// One cell: a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Cell {
+    /// Run index.
+    pub run: u32,
+    /// The run.
+    pub config: NavConfig,
+}
+
+fn ge(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        0.0
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
+}
+
+impl Target for NavigationReplay {
+    fn id(&self) -> &'static str {
+        "F4.4"
+    }
+
+    fn title(&self) -> &'static str {
+        "secondary task with transition-sequence, uniform, prioritized and no replay (Fig. 4.4) and G_e per memory setting (Table 4.1)"
+    }
+
+    fn cells(&self, mode: Mode) -> Result<Vec<CellSpec>, Error> {
+        let (runs, cfg) = config(mode);
+        (0..runs)
+            .map(|r| {
+                CellSpec::new(
+                    format!("run={r}"),
+                    &Cell {
+                        run: r,
+                        config: cfg.clone(),
+                    },
+                )
+            })
+            .collect()
+    }
+
+    fn run_cell(&self, cell: &CellSpec, seed: Seed) -> Result<CellOutput, Error> {
+        let c: Cell = cell.config_as()?;
+        let out = nav::run(&c.config, seed).map_err(|message| Error::Cell {
+            target: self.id().into(),
+            cell: cell.id.clone(),
+            message,
+        })?;
+        to_json("F4.4 output", &out)
+    }
+
+    fn report(
+        &self,
+        mode: Mode,
+        cells: &[(CellSpec, CellOutput)],
+        out_dir: &Path,
+    ) -> Result<ReportSection, Error> {
+        let (runs, cfg) = config(mode);
+        let names = nav::learner_names(&cfg);
+        let report_err = |message: String| Error::Report {
+            target: "F4.4".into(),
+            message,
+        };
+        let mut outs: Vec<NavOutput> = Vec::new();
+        for (spec, output) in cells {
+            outs.push(from_json(&format!("output of {}", spec.id), output)?);
+        }
+        if outs.is_empty() {
+            return Err(report_err("no cells".into()));
+        }
+        let n = names.len();
+        if let Some(bad) = outs
+            .iter()
+            .find(|o| o.returns.len() != n || o.updates.len() != n)
+        {
+            return Err(report_err(format!(
+                "a cell has {} learners, expected {n}",
+                bad.returns.len()
+            )));
+        }
+        // G_e per learner per run, and the mean curve per learner.
+        let ge_runs: Vec<Vec<f64>> = (0..n)
+            .map(|i| outs.iter().map(|o| ge(&o.returns[i])).collect())
+            .collect();
+        let ge_mean: Vec<f64> = ge_runs.iter().map(|v| ge(v)).collect();
+        let episodes = cfg.episodes as usize;
+        let curve: Vec<Vec<f64>> = (0..n)
+            .map(|i| {
+                (0..episodes)
+                    .map(|e| ge(&outs.iter().map(|o| o.returns[i][e]).collect::<Vec<_>>()))
+                    .collect()
+            })
+            .collect();
+        let steps: u64 = outs.iter().map(|o| o.steps).sum();
+        let hits: u64 = outs.iter().map(|o| o.secondary_hits).sum();
+        let rho = hits as f64 / steps.max(1) as f64;
+        let updates: Vec<f64> = (0..n)
+            .map(|i| outs.iter().map(|o| o.updates[i] as f64).sum::<f64>() / outs.len() as f64)
+            .collect();
+
+        let mut comparison = MdTable::new(
+            format!(
+                "G_e (mean over episodes of the secondary task's g_k, eq. 3.6 with {} trials x {} greedy steps), mean over {runs} runs x {episodes} episodes (thesis: 50 x 1000), and replay updates per run.",
+                cfg.eval_trials, cfg.eval_steps
+            ),
+            &["learner", "thesis G_e", "our G_e", "replay updates per run"],
+        );
+        let thesis: Vec<Option<f64>> = [Some(THESIS_TS), None, None, Some(THESIS_NONE)]
+            .into_iter()
+            .chain(SETTINGS.iter().map(|(_, g)| Some(*g)))
+            .chain([None])
+            .collect();
+        for i in 0..n {
+            comparison.push(vec![
+                names[i].clone(),
+                match (thesis[i], i) {
+                    (Some(g), _) => g.to_string(),
+                    (None, 1 | 2) => "figure only".into(),
+                    (None, _) => "not in the thesis".into(),
+                },
+                sig(ge_mean[i], 4),
+                sig(updates[i], 3),
+            ]);
+        }
+        comparison.push(vec![
+            "difficulty ratio rho (share of behaviour steps that reach T)".into(),
+            THESIS_RHO.to_string(),
+            sig(rho, 3),
+            format!("{steps} steps"),
+        ]);
+
+        let (ts, uni, per, none) = (ge_mean[0], ge_mean[1], ge_mean[2], ge_mean[3]);
+        let close = (uni - per).abs() <= 0.2 * uni.abs().max(per.abs()).max(1.0);
+        let claims = vec![
+            Claim::new(
+                "transition sequences accumulate higher secondary returns than the other replay approaches at the same number of replay updates",
+                "G_e(TS) exceeds G_e(uniform) and G_e(prioritized)",
+                ts > uni && ts > per,
+                format!(
+                    "TS {} / uniform {} / prioritized {}",
+                    sig(ts, 4),
+                    sig(uni, 4),
+                    sig(per, 4)
+                ),
+            ),
+            Claim::new(
+                "uniform and prioritized replay are nearly equivalent",
+                "their G_e differ by at most 20 % of the larger",
+                close,
+                format!("uniform {} / prioritized {}", sig(uni, 4), sig(per, 4)),
+            ),
+            Claim::new(
+                "every replay approach beats Q-learning without replay",
+                "G_e of TS, uniform and prioritized each exceed G_e without replay",
+                ts > none && uni > none && per > none,
+                format!("none {}", sig(none, 4)),
+            ),
+            Claim::new(
+                "performance is most sensitive to m_t: larger m_t, higher returns",
+                "G_e(mt = 10) < G_e(mt = 100) < G_e(mt = 1000)",
+                ge_mean[6] < ge_mean[7] && ge_mean[7] < ts,
+                format!(
+                    "mt 10 / 100 / 1000: {} / {} / {}",
+                    sig(ge_mean[6], 4),
+                    sig(ge_mean[7], 4),
+                    sig(ts, 4)
+                ),
+            ),
+            Claim::new(
+                "n_v has no noticeable influence",
+                "G_e for nv = 10, 50, 100 within 15 % of each other",
+                {
+                    let v = [ge_mean[8], ts, ge_mean[9]];
+                    let (lo, hi) = v
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                            (a.min(x), b.max(x))
+                        });
+                    hi - lo <= 0.15 * hi.abs().max(1.0)
+                },
+                format!(
+                    "nv 10 / 50 / 100: {} / {} / {}",
+                    sig(ge_mean[8], 4),
+                    sig(ts, 4),
+                    sig(ge_mean[9], 4)
+                ),
+            ),
+        ];
+
+        let episodes_axis: Vec<f64> = (1..=episodes).map(|e| e as f64).collect();
+        let mut columns: Vec<(String, Vec<f64>)> = vec![("episode".into(), episodes_axis.clone())];
+        for i in 0..n {
+            columns.push((names[i].replace(' ', "_"), curve[i].clone()));
+        }
+        let cols: Vec<(&str, &[f64])> = columns
+            .iter()
+            .map(|(a, b)| (a.as_str(), b.as_slice()))
+            .collect();
+        let files = Table::from_columns(&cols)
+            .map_err(report_err)?
+            .write(out_dir, "secondary_returns")
+            .map(|f| f.to_vec())?;
+        let series: Vec<Series> = (0..4)
+            .map(|i| Series {
+                label: names[i].clone(),
+                points: episodes_axis
+                    .iter()
+                    .copied()
+                    .zip(curve[i].iter().copied())
+                    .collect(),
+                style: Style::Line,
+                colour: Colour::Palette(i),
+            })
+            .collect();
+        let figures = vec![FigureRef {
+            file: "fig4_4.svg".into(),
+            caption: format!(
+                "secondary task's g_k per episode, mean over {runs} runs, at equal replay budgets"
+            ),
+        }];
+        figure::write_svg(
+            &out_dir.join(&figures[0].file),
+            &[LinePlot {
+                title: "Fig. 4.4: secondary returns in the navigation world".into(),
+                x_label: "episode".into(),
+                y_label: "average secondary return g_k".into(),
+                log_x: false,
+                y_from_zero: false,
+                legend: Legend::LowerRight,
+                series,
+            }],
+            (720, 460),
+        )?;
+        let computed = format!(
+            "The ch. 4 navigation world (docs/thesis-map.md), primary task B learned by Q-learning with an \
+             eps-greedy behaviour (eps {}), alpha 0.3, gamma 0.9; the secondary task T learned off policy from \
+             the same transitions by Q-learning plus replay. All learners of a run see one behaviour stream; at \
+             each episode end the default transition-sequence learner (mb = mt = {}, nv = {}, tau 1) replays its \
+             libraries in full (Alg. 5) and uniform and prioritized replay (exponent 1, buffers of {}) get exactly \
+             as many updates; the other memory settings replay in full, and one more learner replays the \
+             default libraries last transition first (not the thesis's order). Episodes end at B or after {} steps. \
+             Our layout is harder than the thesis's: the share of behaviour steps reaching T (rho) is about ten \
+             times smaller, so secondary rewards are rarer than in the thesis.",
+            cfg.epsilon, DEFAULT_MEMORY.m_b, DEFAULT_MEMORY.n_v, cfg.buffer_capacity, cfg.max_steps
+        );
+        Ok(ReportSection {
+            id: self.id().into(),
+            title: self.title().into(),
+            computed,
+            runs: format!("{runs} runs x {episodes} episodes (thesis: 50 x 1000)"),
+            comparison,
+            tables: vec![],
+            claims,
+            figures,
+            files,
+        })
+    }
+}

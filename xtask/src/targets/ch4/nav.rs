@@ -1,0 +1,314 @@
+//! One run of the ch. 4 navigation experiment (Fig. 4.4, Table 4.1): the
+//! primary task B learned epsilon-greedily by Q-learning, the secondary task
+//! T learned off policy from the same behaviour by Q-learning plus one of
+//! the replay strategies. All learners of a run share one behaviour stream,
+//! so the strategies are compared on identical experience; uniform and
+//! prioritized replay get, at each episode end, exactly as many updates as
+//! the default transition-sequence learner made (equal replay budgets, as
+//! the thesis requires).
+
+use evobot_sim::nav_grid::{Cell, CellGoal, NavFeatures, NavGrid};
+use replay::{
+    ExactState, NoReplay, PrioritizedParams, PrioritizedReplay, Replay, ReplayBudget, ReplayOrder,
+    StoredTransition, TransitionSequenceParams, TransitionSequenceReplay, UniformReplay,
+};
+use rl_core::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// A transition-sequence setting (m_b, m_t, n_v) of Table 4.1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Memory {
+    /// Length of Theta_b.
+    pub m_b: usize,
+    /// Length of Theta_t.
+    pub m_t: usize,
+    /// Size of L_v.
+    pub n_v: usize,
+}
+
+/// The thesis's default memory parameters.
+pub const DEFAULT_MEMORY: Memory = Memory {
+    m_b: 1000,
+    m_t: 1000,
+    n_v: 50,
+};
+
+/// What a run does.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NavConfig {
+    /// Episodes.
+    pub episodes: u32,
+    /// Behaviour exploration on the primary task.
+    pub epsilon: f64,
+    /// Step limit of an episode (the thesis gives none).
+    pub max_steps: u32,
+    /// Eq. 3.6 trials per evaluation.
+    pub eval_trials: u32,
+    /// Eq. 3.6 greedy steps per trial.
+    pub eval_steps: u32,
+    /// Extra transition-sequence settings beyond the default (Table 4.1).
+    pub extra_memories: Vec<Memory>,
+    /// Capacity of the uniform and prioritized buffers.
+    pub buffer_capacity: usize,
+    /// Add a learner that replays the default libraries last transition
+    /// first (not the thesis's order).
+    pub backward_variant: bool,
+}
+
+/// The learners of a run, in output order.
+pub fn learner_names(cfg: &NavConfig) -> Vec<String> {
+    let mut names = vec![
+        "transition sequences".to_string(),
+        "uniform".to_string(),
+        "prioritized".to_string(),
+        "none".to_string(),
+    ];
+    for m in &cfg.extra_memories {
+        names.push(format!("TS mb={} mt={} nv={}", m.m_b, m.m_t, m.n_v));
+    }
+    if cfg.backward_variant {
+        names.push("TS, sequences replayed last transition first".to_string());
+    }
+    names
+}
+
+/// What a run measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NavOutput {
+    /// `returns[learner][episode]`: the secondary task's g_k (eq. 3.6).
+    pub returns: Vec<Vec<f64>>,
+    /// Replay updates each learner made, in total.
+    pub updates: Vec<u64>,
+    /// Behaviour steps in all.
+    pub steps: u64,
+    /// Behaviour steps that reached the secondary goal T.
+    pub secondary_hits: u64,
+}
+
+enum Strategy {
+    Sequences(TransitionSequenceReplay<Cell, ExactState>),
+    Uniform(UniformReplay<Cell>),
+    Prioritized(PrioritizedReplay<Cell>),
+    None(NoReplay),
+}
+
+struct Learner {
+    q: LinearQ,
+    strategy: Strategy,
+    updates: u64,
+}
+
+fn err(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+impl Learner {
+    fn observe(&mut self, t: StoredTransition<Cell>, td: f64) -> Result<(), String> {
+        match &mut self.strategy {
+            Strategy::Sequences(r) => r.observe(t, td),
+            Strategy::Uniform(r) => r.observe(t, td),
+            Strategy::Prioritized(r) => r.observe(t, td),
+            Strategy::None(r) => Replay::<Cell>::observe(r, t, td),
+        }
+        .map_err(err)
+    }
+
+    fn end_episode(
+        &mut self,
+        learner: &QLearning,
+        budget: ReplayBudget,
+        rng: &mut RlRng,
+    ) -> Result<usize, String> {
+        let q = &mut self.q;
+        let report = match &mut self.strategy {
+            Strategy::Sequences(r) => r
+                .end_episode()
+                .and_then(|()| r.replay(q, learner, budget, rng)),
+            Strategy::Uniform(r) => r
+                .end_episode()
+                .and_then(|()| r.replay(q, learner, budget, rng)),
+            Strategy::Prioritized(r) => r
+                .end_episode()
+                .and_then(|()| r.replay(q, learner, budget, rng)),
+            Strategy::None(r) => Replay::<Cell>::end_episode(r)
+                .and_then(|()| Replay::<Cell>::replay(r, q, learner, budget, rng)),
+        }
+        .map_err(err)?;
+        self.updates += report.updates as u64;
+        Ok(report.updates)
+    }
+}
+
+fn sequences(m: Memory) -> Result<Strategy, String> {
+    sequences_in(m, ReplayOrder::Forward)
+}
+
+fn sequences_in(m: Memory, order: ReplayOrder) -> Result<Strategy, String> {
+    let p = TransitionSequenceParams::new(m.m_b, m.m_t, m.n_v)
+        .map_err(err)?
+        .order(order);
+    Ok(Strategy::Sequences(
+        TransitionSequenceReplay::new(p, ExactState).map_err(err)?,
+    ))
+}
+
+/// Runs one run from `seed`.
+pub fn run(cfg: &NavConfig, seed: Seed) -> Result<NavOutput, String> {
+    let mut world = TimeLimit::new(NavGrid::thesis(), cfg.max_steps as usize).map_err(err)?;
+    let layout = world.inner().layout().clone();
+    let features = NavFeatures::new(&layout);
+    let dim = FeatureMap::<Cell>::dim(&features);
+    let primary: CellGoal = layout.primary_task();
+    let secondary: CellGoal = layout.secondary_task();
+    let learner = QLearning::new(0.3, 0.9).map_err(err)?;
+    let behaviour = EpsilonGreedy::new(cfg.epsilon).map_err(err)?;
+    let (mut env_rng, mut policy_rng, mut replay_rng) = (
+        seed.child("env").rng(),
+        seed.child("policy").rng(),
+        seed.child("replay").rng(),
+    );
+    let mut q_primary = LinearQ::zeros(NavGrid::ACTIONS, dim).map_err(err)?;
+    let zeros = LinearQ::zeros(NavGrid::ACTIONS, dim).map_err(err)?;
+    let mut learners = vec![
+        Learner {
+            q: zeros.clone(),
+            strategy: sequences(DEFAULT_MEMORY)?,
+            updates: 0,
+        },
+        Learner {
+            q: zeros.clone(),
+            strategy: Strategy::Uniform(UniformReplay::new(cfg.buffer_capacity, 32).map_err(err)?),
+            updates: 0,
+        },
+        Learner {
+            q: zeros.clone(),
+            // The thesis uses prioritization exponent 1.
+            strategy: Strategy::Prioritized(
+                PrioritizedReplay::new(
+                    PrioritizedParams::new(cfg.buffer_capacity)
+                        .map_err(err)?
+                        .alpha(1.0)
+                        .map_err(err)?,
+                )
+                .map_err(err)?,
+            ),
+            updates: 0,
+        },
+        Learner {
+            q: zeros.clone(),
+            strategy: Strategy::None(NoReplay),
+            updates: 0,
+        },
+    ];
+    for &m in &cfg.extra_memories {
+        learners.push(Learner {
+            q: zeros.clone(),
+            strategy: sequences(m)?,
+            updates: 0,
+        });
+    }
+    // Not the thesis's order: Alg. 5 replays each sequence first to last;
+    // last-to-first moves the goal reward back the whole sequence in one
+    // pass. Shown to separate the effect of the order from that of the data.
+    learners.push(Learner {
+        q: zeros.clone(),
+        strategy: sequences_in(DEFAULT_MEMORY, ReplayOrder::Backward)?,
+        updates: 0,
+    });
+    let eval = EvalParams::new(cfg.eval_trials as usize, cfg.eval_steps as usize).map_err(err)?;
+    let mut out = NavOutput {
+        returns: vec![Vec::with_capacity(cfg.episodes as usize); learners.len()],
+        updates: Vec::new(),
+        steps: 0,
+        secondary_hits: 0,
+    };
+    let mut qv = vec![0.0; NavGrid::ACTIONS];
+    for episode in 0..cfg.episodes {
+        let mut s = rl_core::eval::non_goal_start(&mut world, &primary, 10_000, &mut env_rng)
+            .map_err(err)?;
+        loop {
+            let x = features.features(&s).map_err(err)?;
+            q_primary.q_values_into(&x, &mut qv).map_err(err)?;
+            let a = behaviour.select(&qv, &mut policy_rng).map_err(err)?;
+            let step = world.step(a, &mut env_rng).map_err(err)?;
+            let x2 = features.features(&step.state).map_err(err)?;
+            let tr = Transition {
+                state: &s,
+                action: a,
+                next_state: &step.state,
+                events: step.events,
+            };
+            let reached_b = primary.is_goal(&step.state);
+            let p_status = if reached_b {
+                EpisodeStatus::Terminated
+            } else {
+                step.status
+            };
+            learner
+                .update_weighted(
+                    &mut q_primary,
+                    &Experience {
+                        x: &x,
+                        action: a,
+                        reward: primary.reward(&tr),
+                        x_next: &x2,
+                        status: p_status,
+                    },
+                    1.0,
+                )
+                .map_err(err)?;
+            // The secondary task: terminal at T; when the behaviour episode
+            // ends elsewhere, T's values bootstrap from s' (truncated).
+            let r2 = secondary.reward(&tr);
+            let reached_t = secondary.is_goal(&step.state);
+            out.secondary_hits += u64::from(reached_t);
+            out.steps += 1;
+            let s_status = if reached_t {
+                EpisodeStatus::Terminated
+            } else if reached_b || step.status.is_done() {
+                EpisodeStatus::Truncated
+            } else {
+                EpisodeStatus::Running
+            };
+            for l in &mut learners {
+                let exp = Experience {
+                    x: &x,
+                    action: a,
+                    reward: r2,
+                    x_next: &x2,
+                    status: s_status,
+                };
+                let td = learner.update_weighted(&mut l.q, &exp, 1.0).map_err(err)?;
+                let t =
+                    StoredTransition::new(s, x.clone(), a, r2, step.state, x2.clone(), s_status)
+                        .map_err(err)?;
+                l.observe(t, td)?;
+            }
+            s = step.state;
+            if reached_b || step.status.is_done() {
+                break;
+            }
+        }
+        // Equal budgets: the default transition-sequence learner replays its
+        // libraries in full (Alg. 5); uniform and prioritized replay get the
+        // same number of updates; the extra TS settings replay in full.
+        let budget = learners[0].end_episode(&learner, ReplayBudget::Exhaust, &mut replay_rng)?;
+        for (i, l) in learners.iter_mut().enumerate().skip(1) {
+            let b = match i {
+                1 | 2 => ReplayBudget::Updates(budget),
+                3 => ReplayBudget::Updates(0),
+                _ => ReplayBudget::Exhaust,
+            };
+            l.end_episode(&learner, b, &mut replay_rng)?;
+        }
+        for (i, l) in learners.iter().enumerate() {
+            let mut w = NavGrid::thesis();
+            let mut rng = seed.child("eval").index(u64::from(episode)).rng();
+            out.returns[i].push(
+                average_return(&mut w, &secondary, &features, &l.q, eval, &mut rng).map_err(err)?,
+            );
+        }
+    }
+    out.updates = learners.iter().map(|l| l.updates).collect();
+    Ok(out)
+}
