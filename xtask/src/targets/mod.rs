@@ -13,7 +13,8 @@ pub fn registry() -> Vec<Box<dyn Target>> {
         Box::new(ch3::t3_1::ClusterCounts),
         Box::new(ch3::f3_3::ClusterMap),
         Box::new(ch3::t3_2::TaskReturns),
-        Box::new(ch4::f4_4::NavigationReplay),
+        Box::new(ch4::f4_4::NAVIGATION),
+        Box::new(ch4::f4_4::MOUNTAIN_CAR),
         Box::new(f5_2::SomGrowthBound),
     ]
 }

@@ -1,14 +1,15 @@
-//! F4.4 and T4.1: the secondary task of the navigation world learned off
-//! policy with transition sequences, uniform, prioritized and no replay at
-//! equal replay budgets, and G_e for each memory setting (thesis Fig. 4.4,
-//! Table 4.1).
+//! F4.4 with T4.1 (navigation) and F4.7 with T4.2 (mountain car): the
+//! secondary task learned off policy with transition sequences, uniform,
+//! prioritized and no replay at equal replay budgets, and G_e for each
+//! memory setting (thesis Fig. 4.4 and 4.7, Tables 4.1 and 4.2). One target
+//! type serves both worlds.
 
 use std::path::Path;
 
 use rl_core::seed::Seed;
 use serde::{Deserialize, Serialize};
 
-use super::nav::{self, DEFAULT_MEMORY, Memory, NavConfig, NavOutput};
+use super::nav::{self, DEFAULT_MEMORY, Memory, NavConfig, NavOutput, World};
 use crate::Error;
 use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
 use crate::reproduce::format::sig;
@@ -17,87 +18,122 @@ use crate::reproduce::table::Table;
 use crate::reproduce::target::{from_json, to_json};
 use crate::reproduce::{CellOutput, CellSpec, FigureRef, MdTable, Mode, ReportSection, Target};
 
-/// Table 4.1's settings beyond the default, with the thesis's G_e.
-pub const SETTINGS: [(Memory, f64); 6] = [
-    (
-        Memory {
-            m_b: 10,
-            m_t: 1000,
-            n_v: 50,
-        },
-        1559.7,
-    ),
-    (
-        Memory {
-            m_b: 100,
-            m_t: 1000,
-            n_v: 50,
-        },
-        2509.7,
-    ),
-    (
-        Memory {
-            m_b: 1000,
-            m_t: 10,
-            n_v: 50,
-        },
-        1072.5,
-    ),
-    (
-        Memory {
-            m_b: 1000,
-            m_t: 100,
-            n_v: 50,
-        },
-        1159.2,
-    ),
-    (
-        Memory {
-            m_b: 1000,
-            m_t: 1000,
-            n_v: 10,
-        },
-        2236.6,
-    ),
-    (
-        Memory {
-            m_b: 1000,
-            m_t: 1000,
-            n_v: 100,
-        },
-        2679.5,
-    ),
+/// Table 4.1's and 4.2's settings beyond the default (mb = mt = 1000, nv = 50).
+pub const SETTINGS: [Memory; 6] = [
+    Memory {
+        m_b: 10,
+        m_t: 1000,
+        n_v: 50,
+    },
+    Memory {
+        m_b: 100,
+        m_t: 1000,
+        n_v: 50,
+    },
+    Memory {
+        m_b: 1000,
+        m_t: 10,
+        n_v: 50,
+    },
+    Memory {
+        m_b: 1000,
+        m_t: 100,
+        n_v: 50,
+    },
+    Memory {
+        m_b: 1000,
+        m_t: 1000,
+        n_v: 10,
+    },
+    Memory {
+        m_b: 1000,
+        m_t: 1000,
+        n_v: 100,
+    },
 ];
-/// The thesis's G_e with the default memory (mb = mt = 1000, nv = 50).
-pub const THESIS_TS: f64 = 2610.4;
-/// The thesis's G_e without replay.
-pub const THESIS_NONE: f64 = 122.9;
-/// The thesis's difficulty ratio rho.
-pub const THESIS_RHO: f64 = 0.0065;
 
-fn config(mode: Mode) -> (u32, NavConfig) {
-    let (runs, episodes, trials) = match mode {
-        Mode::Quick => (3, 150, 20),
-        Mode::Full => (50, 1000, 100),
-    };
-    (
-        runs,
-        NavConfig {
-            episodes,
-            epsilon: 0.1,
-            max_steps: 1000,
-            eval_trials: trials,
-            eval_steps: 100,
-            extra_memories: SETTINGS.iter().map(|(m, _)| *m).collect(),
-            buffer_capacity: 100_000,
-            backward_variant: true,
-        },
-    )
+/// The thesis's numbers for one world.
+#[derive(Debug, Clone, Copy)]
+pub struct Thesis {
+    /// G_e with the default memory.
+    pub ts: f64,
+    /// G_e without replay.
+    pub none: f64,
+    /// G_e for each of [`SETTINGS`].
+    pub settings: [f64; 6],
+    /// The difficulty ratio rho.
+    pub rho: f64,
+    /// Runs x episodes of the thesis.
+    pub scale: (u32, u32),
 }
 
-/// The F4.4 / T4.1 target.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct NavigationReplay;
+/// The F4.4 / T4.1 and F4.7 / T4.2 targets.
+#[derive(Debug, Clone, Copy)]
+pub struct ReplayTarget {
+    id: &'static str,
+    title: &'static str,
+    figure: &'static str,
+    world: World,
+    thesis: Thesis,
+}
+
+/// F4.4 with T4.1: the navigation world.
+pub const NAVIGATION: ReplayTarget = ReplayTarget {
+    id: "F4.4",
+    title: "navigation secondary task with transition-sequence, uniform, prioritized and no replay (Fig. 4.4) and G_e per memory setting (Table 4.1)",
+    figure: "fig4_4.svg",
+    world: World::Navigation,
+    thesis: Thesis {
+        ts: 2610.4,
+        none: 122.9,
+        settings: [1559.7, 2509.7, 1072.5, 1159.2, 2236.6, 2679.5],
+        rho: 0.0065,
+        scale: (50, 1000),
+    },
+};
+
+/// F4.7 with T4.2: the mountain car variant.
+pub const MOUNTAIN_CAR: ReplayTarget = ReplayTarget {
+    id: "F4.7",
+    title: "mountain car secondary task with transition-sequence, uniform, prioritized and no replay (Fig. 4.7) and G_e per memory setting (Table 4.2)",
+    figure: "fig4_7.svg",
+    world: World::MountainCar,
+    thesis: Thesis {
+        ts: 229.9,
+        none: 132.9,
+        settings: [221.0, 225.1, 129.9, 190.5, 225.6, 228.4],
+        rho: 0.0354,
+        scale: (50, 5000),
+    },
+};
+
+impl ReplayTarget {
+    fn config(&self, mode: Mode) -> (u32, NavConfig) {
+        // The mountain car runs 5000 episodes in the thesis; evaluating all
+        // eleven learners after every one of them would cost 5.5e8 greedy
+        // steps per run, so its full mode evaluates every 25th episode.
+        let (runs, episodes, trials, every, max_steps) = match (mode, self.world) {
+            (Mode::Quick, World::Navigation) => (3, 150, 20, 1, 1000),
+            (Mode::Full, World::Navigation) => (50, 1000, 100, 1, 1000),
+            (Mode::Quick, World::MountainCar) => (2, 100, 20, 5, 2000),
+            (Mode::Full, World::MountainCar) => (50, 5000, 100, 25, 2000),
+        };
+        (
+            runs,
+            NavConfig {
+                episodes,
+                epsilon: 0.1,
+                max_steps,
+                eval_trials: trials,
+                eval_steps: 100,
+                eval_every: every,
+                extra_memories: SETTINGS.to_vec(),
+                buffer_capacity: 100_000,
+                backward_variant: true,
+            },
+        )
+    }
+}
 
 /// One cell: a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -116,17 +152,17 @@ fn ge(v: &[f64]) -> f64 {
     }
 }
 
-impl Target for NavigationReplay {
+impl Target for ReplayTarget {
     fn id(&self) -> &'static str {
-        "F4.4"
+        self.id
     }
 
     fn title(&self) -> &'static str {
-        "secondary task with transition-sequence, uniform, prioritized and no replay (Fig. 4.4) and G_e per memory setting (Table 4.1)"
+        self.title
     }
 
     fn cells(&self, mode: Mode) -> Result<Vec<CellSpec>, Error> {
-        let (runs, cfg) = config(mode);
+        let (runs, cfg) = self.config(mode);
         (0..runs)
             .map(|r| {
                 CellSpec::new(
@@ -142,12 +178,12 @@ impl Target for NavigationReplay {
 
     fn run_cell(&self, cell: &CellSpec, seed: Seed) -> Result<CellOutput, Error> {
         let c: Cell = cell.config_as()?;
-        let out = nav::run(&c.config, seed).map_err(|message| Error::Cell {
+        let out = nav::run(self.world, &c.config, seed).map_err(|message| Error::Cell {
             target: self.id().into(),
             cell: cell.id.clone(),
             message,
         })?;
-        to_json("F4.4 output", &out)
+        to_json("replay target output", &out)
     }
 
     fn report(
@@ -156,10 +192,11 @@ impl Target for NavigationReplay {
         cells: &[(CellSpec, CellOutput)],
         out_dir: &Path,
     ) -> Result<ReportSection, Error> {
-        let (runs, cfg) = config(mode);
+        let (runs, cfg) = self.config(mode);
+        let th = self.thesis;
         let names = nav::learner_names(&cfg);
         let report_err = |message: String| Error::Report {
-            target: "F4.4".into(),
+            target: self.id.into(),
             message,
         };
         let mut outs: Vec<NavOutput> = Vec::new();
@@ -185,9 +222,10 @@ impl Target for NavigationReplay {
             .collect();
         let ge_mean: Vec<f64> = ge_runs.iter().map(|v| ge(v)).collect();
         let episodes = cfg.episodes as usize;
+        let evals = outs.iter().map(|o| o.returns[0].len()).min().unwrap_or(0);
         let curve: Vec<Vec<f64>> = (0..n)
             .map(|i| {
-                (0..episodes)
+                (0..evals)
                     .map(|e| ge(&outs.iter().map(|o| o.returns[i][e]).collect::<Vec<_>>()))
                     .collect()
             })
@@ -201,14 +239,14 @@ impl Target for NavigationReplay {
 
         let mut comparison = MdTable::new(
             format!(
-                "G_e (mean over episodes of the secondary task's g_k, eq. 3.6 with {} trials x {} greedy steps), mean over {runs} runs x {episodes} episodes (thesis: 50 x 1000), and replay updates per run.",
-                cfg.eval_trials, cfg.eval_steps
+                "G_e (mean over the evaluated episodes, every {}, of the secondary task's g_k, eq. 3.6 with {} trials x {} greedy steps), mean over {runs} runs x {episodes} episodes (thesis: {} x {}, every episode), and replay updates per run.",
+                cfg.eval_every, cfg.eval_trials, cfg.eval_steps, th.scale.0, th.scale.1
             ),
             &["learner", "thesis G_e", "our G_e", "replay updates per run"],
         );
-        let thesis: Vec<Option<f64>> = [Some(THESIS_TS), None, None, Some(THESIS_NONE)]
+        let thesis: Vec<Option<f64>> = [Some(th.ts), None, None, Some(th.none)]
             .into_iter()
-            .chain(SETTINGS.iter().map(|(_, g)| Some(*g)))
+            .chain(th.settings.iter().map(|g| Some(*g)))
             .chain([None])
             .collect();
         for i in 0..n {
@@ -225,13 +263,17 @@ impl Target for NavigationReplay {
         }
         comparison.push(vec![
             "difficulty ratio rho (share of behaviour steps that reach T)".into(),
-            THESIS_RHO.to_string(),
+            th.rho.to_string(),
             sig(rho, 3),
             format!("{steps} steps"),
         ]);
 
         let (ts, uni, per, none) = (ge_mean[0], ge_mean[1], ge_mean[2], ge_mean[3]);
-        let close = (uni - per).abs() <= 0.2 * uni.abs().max(per.abs()).max(1.0);
+        // If no learner ever did better than a learner that never saw the
+        // goal, "equivalent" and "no influence" would hold vacuously: such
+        // runs support no claim, and the verdicts say NOT HELD.
+        let learned = ge_mean.iter().any(|&g| g > none);
+        let close = learned && (uni - per).abs() <= 0.2 * uni.abs().max(per.abs()).max(1.0);
         let claims = vec![
             Claim::new(
                 "transition sequences accumulate higher secondary returns than the other replay approaches at the same number of replay updates",
@@ -246,7 +288,7 @@ impl Target for NavigationReplay {
             ),
             Claim::new(
                 "uniform and prioritized replay are nearly equivalent",
-                "their G_e differ by at most 20 % of the larger",
+                "some learner beats no replay, and their G_e differ by at most 20 % of the larger",
                 close,
                 format!("uniform {} / prioritized {}", sig(uni, 4), sig(per, 4)),
             ),
@@ -269,8 +311,8 @@ impl Target for NavigationReplay {
             ),
             Claim::new(
                 "n_v has no noticeable influence",
-                "G_e for nv = 10, 50, 100 within 15 % of each other",
-                {
+                "some learner beats no replay, and G_e for nv = 10, 50, 100 lie within 15 % of each other",
+                learned && {
                     let v = [ge_mean[8], ts, ge_mean[9]];
                     let (lo, hi) = v
                         .iter()
@@ -288,7 +330,9 @@ impl Target for NavigationReplay {
             ),
         ];
 
-        let episodes_axis: Vec<f64> = (1..=episodes).map(|e| e as f64).collect();
+        let episodes_axis: Vec<f64> = (1..=evals)
+            .map(|e| (e * cfg.eval_every as usize) as f64)
+            .collect();
         let mut columns: Vec<(String, Vec<f64>)> = vec![("episode".into(), episodes_axis.clone())];
         for i in 0..n {
             columns.push((names[i].replace(' ', "_"), curve[i].clone()));
@@ -314,7 +358,7 @@ impl Target for NavigationReplay {
             })
             .collect();
         let figures = vec![FigureRef {
-            file: "fig4_4.svg".into(),
+            file: self.figure.into(),
             caption: format!(
                 "secondary task's g_k per episode, mean over {runs} runs, at equal replay budgets"
             ),
@@ -322,7 +366,7 @@ impl Target for NavigationReplay {
         figure::write_svg(
             &out_dir.join(&figures[0].file),
             &[LinePlot {
-                title: "Fig. 4.4: secondary returns in the navigation world".into(),
+                title: format!("{}: secondary returns", self.id),
                 x_label: "episode".into(),
                 y_label: "average secondary return g_k".into(),
                 log_x: false,
@@ -333,22 +377,33 @@ impl Target for NavigationReplay {
             (720, 460),
         )?;
         let computed = format!(
-            "The ch. 4 navigation world (docs/thesis-map.md), primary task B learned by Q-learning with an \
+            "The ch. 4 {} (docs/thesis-map.md), primary task B learned by Q-learning with an \
              eps-greedy behaviour (eps {}), alpha 0.3, gamma 0.9; the secondary task T learned off policy from \
              the same transitions by Q-learning plus replay. All learners of a run see one behaviour stream; at \
              each episode end the default transition-sequence learner (mb = mt = {}, nv = {}, tau 1) replays its \
              libraries in full (Alg. 5) and uniform and prioritized replay (exponent 1, buffers of {}) get exactly \
              as many updates; the other memory settings replay in full, and one more learner replays the \
              default libraries last transition first (not the thesis's order). Episodes end at B or after {} steps. \
-             Our layout is harder than the thesis's: the share of behaviour steps reaching T (rho) is about ten \
-             times smaller, so secondary rewards are rarer than in the thesis.",
-            cfg.epsilon, DEFAULT_MEMORY.m_b, DEFAULT_MEMORY.n_v, cfg.buffer_capacity, cfg.max_steps
+             rho is the share of behaviour steps that reach T; where ours differs from the thesis's, secondary \
+             rewards are correspondingly rarer or more frequent than in the thesis.",
+            match self.world {
+                World::Navigation => "navigation world",
+                World::MountainCar => "mountain car variant",
+            },
+            cfg.epsilon,
+            DEFAULT_MEMORY.m_b,
+            DEFAULT_MEMORY.n_v,
+            cfg.buffer_capacity,
+            cfg.max_steps
         );
         Ok(ReportSection {
             id: self.id().into(),
             title: self.title().into(),
             computed,
-            runs: format!("{runs} runs x {episodes} episodes (thesis: 50 x 1000)"),
+            runs: format!(
+                "{runs} runs x {episodes} episodes (thesis: {} x {})",
+                th.scale.0, th.scale.1
+            ),
             comparison,
             tables: vec![],
             claims,

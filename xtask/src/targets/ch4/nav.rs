@@ -1,13 +1,14 @@
-//! One run of the ch. 4 navigation experiment (Fig. 4.4, Table 4.1): the
-//! primary task B learned epsilon-greedily by Q-learning, the secondary task
-//! T learned off policy from the same behaviour by Q-learning plus one of
-//! the replay strategies. All learners of a run share one behaviour stream,
+//! One run of a ch. 4 experiment (navigation: Fig. 4.4, Table 4.1; mountain
+//! car: Fig. 4.7, Table 4.2): the primary task B learned epsilon-greedily by
+//! Q-learning, the secondary task T learned off policy from the same
+//! behaviour by Q-learning plus one of the replay strategies. All learners of a run share one behaviour stream,
 //! so the strategies are compared on identical experience; uniform and
 //! prioritized replay get, at each episode end, exactly as many updates as
 //! the default transition-sequence learner made (equal replay budgets, as
 //! the thesis requires).
 
-use evobot_sim::nav_grid::{Cell, CellGoal, NavFeatures, NavGrid};
+use evobot_sim::mountain_car::MountainCarVariant;
+use evobot_sim::nav_grid::{NavFeatures, NavGrid};
 use replay::{
     ExactState, NoReplay, PrioritizedParams, PrioritizedReplay, Replay, ReplayBudget, ReplayOrder,
     StoredTransition, TransitionSequenceParams, TransitionSequenceReplay, UniformReplay,
@@ -46,6 +47,9 @@ pub struct NavConfig {
     pub eval_trials: u32,
     /// Eq. 3.6 greedy steps per trial.
     pub eval_steps: u32,
+    /// Evaluate after every this many episodes (1: every episode, as the
+    /// thesis does; G_e is then the mean over the evaluated episodes).
+    pub eval_every: u32,
     /// Extra transition-sequence settings beyond the default (Table 4.1).
     pub extra_memories: Vec<Memory>,
     /// Capacity of the uniform and prioritized buffers.
@@ -75,7 +79,8 @@ pub fn learner_names(cfg: &NavConfig) -> Vec<String> {
 /// What a run measured.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NavOutput {
-    /// `returns[learner][episode]`: the secondary task's g_k (eq. 3.6).
+    /// `returns[learner][k]`: the secondary task's g_k (eq. 3.6) after the
+    /// k-th evaluated episode.
     pub returns: Vec<Vec<f64>>,
     /// Replay updates each learner made, in total.
     pub updates: Vec<u64>,
@@ -86,9 +91,9 @@ pub struct NavOutput {
 }
 
 enum Strategy {
-    Sequences(TransitionSequenceReplay<Cell, ExactState>),
-    Uniform(UniformReplay<Cell>),
-    Prioritized(PrioritizedReplay<Cell>),
+    Sequences(TransitionSequenceReplay<usize, ExactState>),
+    Uniform(UniformReplay<usize>),
+    Prioritized(PrioritizedReplay<usize>),
     None(NoReplay),
 }
 
@@ -103,12 +108,12 @@ fn err(e: impl std::fmt::Display) -> String {
 }
 
 impl Learner {
-    fn observe(&mut self, t: StoredTransition<Cell>, td: f64) -> Result<(), String> {
+    fn observe(&mut self, t: StoredTransition<usize>, td: f64) -> Result<(), String> {
         match &mut self.strategy {
             Strategy::Sequences(r) => r.observe(t, td),
             Strategy::Uniform(r) => r.observe(t, td),
             Strategy::Prioritized(r) => r.observe(t, td),
-            Strategy::None(r) => Replay::<Cell>::observe(r, t, td),
+            Strategy::None(r) => Replay::<usize>::observe(r, t, td),
         }
         .map_err(err)
     }
@@ -130,8 +135,8 @@ impl Learner {
             Strategy::Prioritized(r) => r
                 .end_episode()
                 .and_then(|()| r.replay(q, learner, budget, rng)),
-            Strategy::None(r) => Replay::<Cell>::end_episode(r)
-                .and_then(|()| Replay::<Cell>::replay(r, q, learner, budget, rng)),
+            Strategy::None(r) => Replay::<usize>::end_episode(r)
+                .and_then(|()| Replay::<usize>::replay(r, q, learner, budget, rng)),
         }
         .map_err(err)?;
         self.updates += report.updates as u64;
@@ -152,14 +157,69 @@ fn sequences_in(m: Memory, order: ReplayOrder) -> Result<Strategy, String> {
     ))
 }
 
-/// Runs one run from `seed`.
-pub fn run(cfg: &NavConfig, seed: Seed) -> Result<NavOutput, String> {
-    let mut world = TimeLimit::new(NavGrid::thesis(), cfg.max_steps as usize).map_err(err)?;
-    let layout = world.inner().layout().clone();
-    let features = NavFeatures::new(&layout);
-    let dim = FeatureMap::<Cell>::dim(&features);
-    let primary: CellGoal = layout.primary_task();
-    let secondary: CellGoal = layout.secondary_task();
+/// Which ch. 4 world a run uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum World {
+    /// The navigation grid of Fig. 4.3.
+    Navigation,
+    /// The mountain car variant of Fig. 4.6.
+    MountainCar,
+}
+
+/// Runs one run from `seed` in `world`.
+pub fn run(world: World, cfg: &NavConfig, seed: Seed) -> Result<NavOutput, String> {
+    match world {
+        World::Navigation => {
+            let env = NavGrid::thesis();
+            let layout = env.layout().clone();
+            let features = NavFeatures::new(&layout);
+            let index = |c: &evobot_sim::nav_grid::Cell| layout.index(*c);
+            run_in(
+                cfg,
+                seed,
+                env,
+                &features,
+                &layout.primary_task(),
+                &layout.secondary_task(),
+                index,
+            )
+        }
+        World::MountainCar => {
+            let env = MountainCarVariant::thesis();
+            let features = env.features();
+            let (b, t) = (env.point_b_task(), env.point_t_task());
+            // The one active tabular feature names the cell.
+            let index = move |s: &evobot_sim::mountain_car::CarState| {
+                features
+                    .features(s)
+                    .map_or(usize::MAX, |x| x.indices()[0] as usize)
+            };
+            run_in(cfg, seed, env, &features, &b, &t, index)
+        }
+    }
+}
+
+/// The experiment in any world: `index` names a state for the replay
+/// strategies' intersections (the tabular cell).
+fn run_in<E, F, P, T>(
+    cfg: &NavConfig,
+    seed: Seed,
+    env: E,
+    features: &F,
+    primary: &P,
+    secondary: &T,
+    index: impl Fn(&E::State) -> usize,
+) -> Result<NavOutput, String>
+where
+    E: Environment + Clone,
+    F: FeatureMap<E::State>,
+    P: Task<E::State>,
+    T: Task<E::State>,
+{
+    let eval_env = env.clone();
+    let actions = env.num_actions();
+    let mut world = TimeLimit::new(env, cfg.max_steps as usize).map_err(err)?;
+    let dim = features.dim();
     let learner = QLearning::new(0.3, 0.9).map_err(err)?;
     let behaviour = EpsilonGreedy::new(cfg.epsilon).map_err(err)?;
     let (mut env_rng, mut policy_rng, mut replay_rng) = (
@@ -167,8 +227,8 @@ pub fn run(cfg: &NavConfig, seed: Seed) -> Result<NavOutput, String> {
         seed.child("policy").rng(),
         seed.child("replay").rng(),
     );
-    let mut q_primary = LinearQ::zeros(NavGrid::ACTIONS, dim).map_err(err)?;
-    let zeros = LinearQ::zeros(NavGrid::ACTIONS, dim).map_err(err)?;
+    let mut q_primary = LinearQ::zeros(actions, dim).map_err(err)?;
+    let zeros = LinearQ::zeros(actions, dim).map_err(err)?;
     let mut learners = vec![
         Learner {
             q: zeros.clone(),
@@ -222,9 +282,9 @@ pub fn run(cfg: &NavConfig, seed: Seed) -> Result<NavOutput, String> {
         steps: 0,
         secondary_hits: 0,
     };
-    let mut qv = vec![0.0; NavGrid::ACTIONS];
+    let mut qv = vec![0.0; actions];
     for episode in 0..cfg.episodes {
-        let mut s = rl_core::eval::non_goal_start(&mut world, &primary, 10_000, &mut env_rng)
+        let mut s = rl_core::eval::non_goal_start(&mut world, primary, 10_000, &mut env_rng)
             .map_err(err)?;
         loop {
             let x = features.features(&s).map_err(err)?;
@@ -279,9 +339,16 @@ pub fn run(cfg: &NavConfig, seed: Seed) -> Result<NavOutput, String> {
                     status: s_status,
                 };
                 let td = learner.update_weighted(&mut l.q, &exp, 1.0).map_err(err)?;
-                let t =
-                    StoredTransition::new(s, x.clone(), a, r2, step.state, x2.clone(), s_status)
-                        .map_err(err)?;
+                let t = StoredTransition::new(
+                    index(&s),
+                    x.clone(),
+                    a,
+                    r2,
+                    index(&step.state),
+                    x2.clone(),
+                    s_status,
+                )
+                .map_err(err)?;
                 l.observe(t, td)?;
             }
             s = step.state;
@@ -301,11 +368,14 @@ pub fn run(cfg: &NavConfig, seed: Seed) -> Result<NavOutput, String> {
             };
             l.end_episode(&learner, b, &mut replay_rng)?;
         }
+        if (episode + 1) % cfg.eval_every.max(1) != 0 {
+            continue;
+        }
         for (i, l) in learners.iter().enumerate() {
-            let mut w = NavGrid::thesis();
+            let mut w = eval_env.clone();
             let mut rng = seed.child("eval").index(u64::from(episode)).rng();
             out.returns[i].push(
-                average_return(&mut w, &secondary, &features, &l.q, eval, &mut rng).map_err(err)?,
+                average_return(&mut w, secondary, features, &l.q, eval, &mut rng).map_err(err)?,
             );
         }
     }
