@@ -11,8 +11,9 @@ use plotters::prelude::*;
 use super::write_file;
 use crate::Error;
 
-/// Colours of successive series (Tableau 10, colour-blind friendly).
-const PALETTE: [RGBColor; 8] = [
+/// Colours of successive series and categories (Tableau 10, colour-blind
+/// friendly); shared with the map figures.
+pub(crate) const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -21,6 +22,8 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
     RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
 ];
 
 /// The colour of a series.

@@ -5,22 +5,9 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
+use super::figure::PALETTE;
 use super::write_file;
 use crate::Error;
-
-/// Colours of the categories (Tableau 10).
-const PALETTE: [RGBColor; 10] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(23, 190, 207),
-];
 
 /// A category map of a square world.
 #[derive(Debug, Clone, PartialEq)]

@@ -75,6 +75,16 @@ pub trait Target: Sync {
     ) -> Result<ReportSection, Error>;
 }
 
+/// The [`Error::Cell`] for a failure of `cell` of target `target`, as a
+/// closure for `map_err`.
+pub fn cell_error<'a>(target: &'a str, cell: &'a CellSpec) -> impl Fn(String) -> Error + 'a {
+    move |message| Error::Cell {
+        target: target.to_string(),
+        cell: cell.id.clone(),
+        message,
+    }
+}
+
 /// Serialises `value` to JSON; `what` names it in the error.
 pub fn to_json(what: &str, value: &impl Serialize) -> Result<serde_json::Value, Error> {
     serde_json::to_value(value).map_err(|e| Error::json(what, e))

@@ -14,7 +14,7 @@ use crate::reproduce::format::sig;
 use crate::reproduce::map::{CategoryMap, write_map_svg};
 use crate::reproduce::report::Claim;
 use crate::reproduce::table::Table;
-use crate::reproduce::target::{from_json, to_json};
+use crate::reproduce::target::{cell_error, from_json, to_json};
 use crate::reproduce::{CellOutput, CellSpec, FigureRef, MdTable, Mode, ReportSection, Target};
 
 /// The overlap kinds of place of Fig. 3.3 (clusters 6 and 7): rough floor
@@ -109,11 +109,7 @@ impl Target for ClusterMap {
 
     fn run_cell(&self, cell: &CellSpec, seed: Seed) -> Result<CellOutput, Error> {
         let c: Cell = cell.config_as()?;
-        let out = run::run(&c.config, seed).map_err(|message| Error::Cell {
-            target: self.id().into(),
-            cell: cell.id.clone(),
-            message,
-        })?;
+        let out = run::run(&c.config, seed).map_err(cell_error(self.id(), cell))?;
         to_json(
             "F3.3 output",
             &Output {

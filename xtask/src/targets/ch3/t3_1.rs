@@ -12,7 +12,7 @@ use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
 use crate::reproduce::format::sig;
 use crate::reproduce::report::Claim;
 use crate::reproduce::table::Table;
-use crate::reproduce::target::{from_json, to_json};
+use crate::reproduce::target::{cell_error, from_json, to_json};
 use crate::reproduce::{CellOutput, CellSpec, FigureRef, MdTable, Mode, ReportSection, Target};
 
 /// Seed variances of Table 3.1.
@@ -110,11 +110,7 @@ impl Target for ClusterCounts {
 
     fn run_cell(&self, cell: &CellSpec, seed: Seed) -> Result<CellOutput, Error> {
         let c: Cell = cell.config_as()?;
-        let out: RunOutput = run::run(&c.config, seed).map_err(|message| Error::Cell {
-            target: self.id().into(),
-            cell: cell.id.clone(),
-            message,
-        })?;
+        let out: RunOutput = run::run(&c.config, seed).map_err(cell_error(self.id(), cell))?;
         to_json(
             "T3.1 output",
             &Output {

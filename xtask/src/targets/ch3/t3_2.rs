@@ -18,7 +18,7 @@ use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
 use crate::reproduce::format::sig;
 use crate::reproduce::report::Claim;
 use crate::reproduce::table::Table;
-use crate::reproduce::target::{from_json, to_json};
+use crate::reproduce::target::{cell_error, from_json, to_json};
 use crate::reproduce::{CellOutput, CellSpec, FigureRef, MdTable, Mode, ReportSection, Target};
 
 /// Exploration parameters of Table 3.2.
@@ -146,11 +146,7 @@ impl Target for TaskReturns {
 
     fn run_cell(&self, cell: &CellSpec, seed: Seed) -> Result<CellOutput, Error> {
         let c: Cell = cell.config_as()?;
-        let out = run::run(&c.config, seed).map_err(|message| Error::Cell {
-            target: self.id().into(),
-            cell: cell.id.clone(),
-            message,
-        })?;
+        let out = run::run(&c.config, seed).map_err(cell_error(self.id(), cell))?;
         to_json(
             "T3.2 output",
             &Output {

@@ -15,7 +15,7 @@ use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
 use crate::reproduce::format::sig;
 use crate::reproduce::report::Claim;
 use crate::reproduce::table::Table;
-use crate::reproduce::target::{from_json, to_json};
+use crate::reproduce::target::{cell_error, from_json, to_json};
 use crate::reproduce::{CellOutput, CellSpec, FigureRef, MdTable, Mode, ReportSection, Target};
 
 /// Table 4.1's and 4.2's settings beyond the default (mb = mt = 1000, nv = 50).
@@ -178,11 +178,7 @@ impl Target for ReplayTarget {
 
     fn run_cell(&self, cell: &CellSpec, seed: Seed) -> Result<CellOutput, Error> {
         let c: Cell = cell.config_as()?;
-        let out = nav::run(self.world, &c.config, seed).map_err(|message| Error::Cell {
-            target: self.id().into(),
-            cell: cell.id.clone(),
-            message,
-        })?;
+        let out = nav::run(self.world, &c.config, seed).map_err(cell_error(self.id(), cell))?;
         to_json("replay target output", &out)
     }
 
