@@ -1,0 +1,20 @@
+//! # evobot-proto
+//!
+//! The wire protocols that connect a central server to EvoBot robots
+//! (thesis appendix A.2.2 and A.3.3), kept sans-IO: codecs turn bytes into
+//! messages and messages into bytes, and never touch a socket, so they can be
+//! fuzzed and run over any transport.
+//!
+//! - [`message`]: what robots and server say to each other, independent of
+//!   the encoding: the 16-field sensor packet, the commands, the replies.
+//! - [`reject`]: why a stream decoder threw bytes away, counted by reason.
+//! - [`legacy`]: the real firmware's machine-mode protocol: ASCII lines with a
+//!   CRC-16/UMTS trailer of four raw nibble bytes, and ASCII commands.
+//! - [`v2`]: our framed binary protocol: sync, length, type, robot id,
+//!   sequence number, robot timestamp, a bincode payload and a CRC, in both
+//!   directions.
+
+pub mod legacy;
+pub mod message;
+pub mod reject;
+pub mod v2;

@@ -1,0 +1,1 @@
+//! Our framed binary protocol, version 2 (filled in by the v2 codec work).
