@@ -13,8 +13,14 @@
 //! - [`v2`]: our framed binary protocol: sync, length, type, robot id,
 //!   sequence number, robot timestamp, a bincode payload and a CRC, in both
 //!   directions.
+//! - [`fleet`]: the server's bookkeeping of its robots (latest packet,
+//!   sampling intervals, counters, round trips), without IO.
+//! - `link` (feature `net`): TCP and serial transports as tokio streams.
 
+pub mod fleet;
 pub mod legacy;
+#[cfg(feature = "net")]
+pub mod link;
 pub mod message;
 pub mod reject;
 pub mod v2;

@@ -1,0 +1,459 @@
+//! The server's view of its robots, kept without any IO.
+//!
+//! Thesis appendix A.3.3: a swarm controller must act on the *latest* data of
+//! every robot, so each robot has a one-slot buffer that a new packet
+//! overwrites, never a queue that a slow controller would fall behind on.
+//! Appendix A.3.1: the EKF's sampling time varies, so the interval between a
+//! robot's own timestamps is kept with every packet rather than assuming the
+//! nominal period.
+//!
+//! [`Fleet`] is driven by the transport layer (or by a test) with plain
+//! events and explicit times, which keeps it deterministic.
+
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use crate::message::{Reply, SensorPacket};
+use crate::reject::RejectCounts;
+
+/// A robot's identity on the server.
+///
+/// v2 robots announce theirs in their hello; legacy robots have none on the
+/// wire, so the server gives them the id configured for their link.
+pub type RobotId = u16;
+
+/// Which wire protocol a link speaks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Protocol {
+    /// The firmware's machine mode ([`crate::legacy`]).
+    Legacy,
+    /// Our framed binary protocol ([`crate::v2`]).
+    V2,
+}
+
+/// The most recent sensor packet of a robot, with what the server knows
+/// about its arrival.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Latest {
+    /// The packet itself.
+    pub packet: SensorPacket,
+    /// Server time of arrival, since the server started.
+    pub received_at: Duration,
+    /// Interval since the robot's previous packet, from the robot's own
+    /// clock (`time_ms` difference); `None` for the first packet after a
+    /// (re)connection or when the robot clock went backwards (a reboot).
+    pub sampling_interval_ms: Option<u64>,
+    /// v2 sequence number of the packet; `None` on legacy links.
+    pub seq: Option<u32>,
+    /// How many packets this robot has delivered so far; a controller can
+    /// compare it with the value it last saw to know whether data is new.
+    pub count: u64,
+}
+
+/// Per-robot counters. Every packet the robot's links carried is counted
+/// here once: received, rejected by reason, lost, or duplicated.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Counters {
+    /// Sensor packets accepted.
+    pub sensor_packets: u64,
+    /// Replies and acknowledgements accepted.
+    pub replies: u64,
+    /// Heartbeats accepted (v2).
+    pub heartbeats: u64,
+    /// Frames the decoders rejected, by reason.
+    pub rejected: RejectCounts,
+    /// Frames missing by sequence gap (v2).
+    pub lost: u64,
+    /// Frames received twice (v2).
+    pub duplicates: u64,
+    /// Frames older than one already seen (v2).
+    pub reordered: u64,
+    /// Commands sent.
+    pub commands_sent: u64,
+    /// Commands acknowledged (v2 ack, or the legacy echo).
+    pub commands_acked: u64,
+    /// Times this robot's link came up; more than 1 means it reconnected.
+    pub connections: u64,
+}
+
+/// Summary of command round-trip times, in microseconds.
+///
+/// Keeps every sample up to a bound (then a uniform reservoir would be
+/// better; a fixed ring of the latest samples is simpler and what a live
+/// status view wants).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Latency {
+    samples_us: Vec<u64>,
+    next: usize,
+    /// Number of samples ever recorded.
+    pub count: u64,
+}
+
+impl Latency {
+    /// Samples kept for percentiles.
+    pub const WINDOW: usize = 4096;
+
+    /// Record one round trip.
+    pub fn record(&mut self, rtt: Duration) {
+        let us = rtt.as_micros().min(u128::from(u64::MAX)) as u64;
+        if self.samples_us.len() < Self::WINDOW {
+            self.samples_us.push(us);
+        } else {
+            self.samples_us[self.next] = us;
+            self.next = (self.next + 1) % Self::WINDOW;
+        }
+        self.count += 1;
+    }
+
+    /// The `q`-quantile (0..=1, nearest rank) of the kept samples, in
+    /// microseconds, or `None` without samples.
+    ///
+    /// ```
+    /// use std::time::Duration;
+    /// use evobot_proto::fleet::Latency;
+    /// let mut l = Latency::default();
+    /// for ms in 1..=100 { l.record(Duration::from_millis(ms)); }
+    /// assert_eq!(l.quantile_us(0.5), Some(50_000));
+    /// assert_eq!(l.quantile_us(0.99), Some(99_000));
+    /// ```
+    pub fn quantile_us(&self, q: f64) -> Option<u64> {
+        if self.samples_us.is_empty() || !(0.0..=1.0).contains(&q) {
+            return None;
+        }
+        let mut sorted = self.samples_us.clone();
+        sorted.sort_unstable();
+        let rank = (q * sorted.len() as f64).ceil() as usize;
+        Some(sorted[rank.clamp(1, sorted.len()) - 1])
+    }
+
+    /// The kept samples, in microseconds, oldest first once the window has
+    /// wrapped.
+    pub fn samples_us(&self) -> Vec<u64> {
+        let mut v = self.samples_us[self.next..].to_vec();
+        v.extend_from_slice(&self.samples_us[..self.next]);
+        v
+    }
+}
+
+/// Running statistics of a robot's sampling intervals (robot clock), the
+/// thesis's "variable sampling time" (A.3.1).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct IntervalStats {
+    /// Intervals seen.
+    pub count: u64,
+    /// Mean interval, ms.
+    pub mean_ms: f64,
+    /// Smallest interval, ms.
+    pub min_ms: u64,
+    /// Largest interval, ms.
+    pub max_ms: u64,
+}
+
+impl IntervalStats {
+    fn record(&mut self, ms: u64) {
+        self.count += 1;
+        self.mean_ms += (ms as f64 - self.mean_ms) / self.count as f64;
+        self.min_ms = if self.count == 1 { ms } else { self.min_ms.min(ms) };
+        self.max_ms = self.max_ms.max(ms);
+    }
+}
+
+/// Everything the server keeps about one robot, across reconnections.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RobotRecord {
+    /// Protocol of the current or last link.
+    pub protocol: Option<Protocol>,
+    /// Whether a link to the robot is up.
+    pub connected: bool,
+    /// Name the robot gave in its hello, or the link's description.
+    pub name: String,
+    /// The latest sensor packet.
+    pub latest: Option<Latest>,
+    /// The latest reply other than a sensor packet.
+    pub last_reply: Option<Reply>,
+    /// Counters.
+    pub counters: Counters,
+    /// Command round trips.
+    pub latency: Latency,
+    /// Robot-clock sampling intervals.
+    pub intervals: IntervalStats,
+    /// Server time the link last carried anything.
+    pub last_heard: Option<Duration>,
+}
+
+/// What a link reports to the fleet. Times are server times since start.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FleetEvent {
+    /// A link to the robot came up.
+    Connected {
+        /// Protocol the link speaks.
+        protocol: Protocol,
+        /// Name announced or configured.
+        name: String,
+    },
+    /// The link went down.
+    Disconnected,
+    /// A sensor packet arrived.
+    Sensor {
+        /// The packet.
+        packet: SensorPacket,
+        /// Its v2 sequence number, if any.
+        seq: Option<u32>,
+    },
+    /// A reply arrived (for a command sent earlier).
+    Reply(Reply),
+    /// A heartbeat arrived.
+    Heartbeat,
+    /// A command was acknowledged after `rtt`.
+    CommandAcked {
+        /// Round-trip time from sending to the acknowledgement.
+        rtt: Duration,
+    },
+    /// A command was sent.
+    CommandSent,
+    /// Frames were lost (sequence gap), duplicated or reordered.
+    Sequence {
+        /// Frames missing.
+        lost: u64,
+        /// Frames seen twice.
+        duplicates: u64,
+        /// Frames older than the newest.
+        reordered: u64,
+    },
+    /// The link's decoder rejected frames since its last report.
+    Rejected(RejectCounts),
+}
+
+/// All robots the server has seen.
+///
+/// ```
+/// use std::time::Duration;
+/// use evobot_proto::fleet::{Fleet, FleetEvent, Protocol};
+/// use evobot_proto::message::SensorPacket;
+/// let mut fleet = Fleet::default();
+/// let t = Duration::from_millis(5);
+/// fleet.apply(7, FleetEvent::Connected { protocol: Protocol::V2, name: "bot7".into() }, t);
+/// for (i, time_ms) in [100u64, 196, 292].into_iter().enumerate() {
+///     let packet = SensorPacket { time_ms, ..SensorPacket::default() };
+///     fleet.apply(7, FleetEvent::Sensor { packet, seq: Some(i as u32) }, t);
+/// }
+/// let latest = fleet.robot(7).unwrap().latest.unwrap();
+/// assert_eq!(latest.packet.time_ms, 292);
+/// assert_eq!(latest.sampling_interval_ms, Some(96));
+/// ```
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Fleet {
+    robots: BTreeMap<RobotId, RobotRecord>,
+}
+
+impl Fleet {
+    /// Apply one event of robot `id` at server time `now`.
+    pub fn apply(&mut self, id: RobotId, event: FleetEvent, now: Duration) {
+        let r = self.robots.entry(id).or_default();
+        r.last_heard = Some(now);
+        match event {
+            FleetEvent::Connected { protocol, name } => {
+                r.protocol = Some(protocol);
+                r.connected = true;
+                r.name = name;
+                r.counters.connections += 1;
+                // The next packet's interval is measured against the robot
+                // clock across the outage; after a reboot the clock went
+                // backwards and the interval is unknown, never negative.
+            }
+            FleetEvent::Disconnected => r.connected = false,
+            FleetEvent::Sensor { packet, seq } => {
+                r.counters.sensor_packets += 1;
+                let interval = match r.latest {
+                    Some(prev) if r.counters.sensor_packets > 1 => {
+                        packet.time_ms.checked_sub(prev.packet.time_ms)
+                    }
+                    _ => None,
+                };
+                if let Some(ms) = interval {
+                    r.intervals.record(ms);
+                }
+                r.latest = Some(Latest {
+                    packet,
+                    received_at: now,
+                    sampling_interval_ms: interval,
+                    seq,
+                    count: r.counters.sensor_packets,
+                });
+            }
+            FleetEvent::Reply(reply) => {
+                r.counters.replies += 1;
+                r.last_reply = Some(reply);
+            }
+            FleetEvent::Heartbeat => r.counters.heartbeats += 1,
+            FleetEvent::CommandAcked { rtt } => {
+                r.counters.commands_acked += 1;
+                r.latency.record(rtt);
+            }
+            FleetEvent::CommandSent => r.counters.commands_sent += 1,
+            FleetEvent::Sequence {
+                lost,
+                duplicates,
+                reordered,
+            } => {
+                r.counters.lost += lost;
+                r.counters.duplicates += duplicates;
+                r.counters.reordered += reordered;
+            }
+            FleetEvent::Rejected(counts) => r.counters.rejected.merge(&counts),
+        }
+    }
+
+    /// The record of robot `id`, if it was ever seen.
+    pub fn robot(&self, id: RobotId) -> Option<&RobotRecord> {
+        self.robots.get(&id)
+    }
+
+    /// All robots, by id.
+    pub fn robots(&self) -> impl Iterator<Item = (RobotId, &RobotRecord)> {
+        self.robots.iter().map(|(id, r)| (*id, r))
+    }
+
+    /// Ids of the robots whose link is up.
+    pub fn connected(&self) -> Vec<RobotId> {
+        self.robots
+            .iter()
+            .filter(|(_, r)| r.connected)
+            .map(|(id, _)| *id)
+            .collect()
+    }
+
+    /// Fleet-wide totals of the per-robot counters.
+    pub fn totals(&self) -> Counters {
+        let mut t = Counters::default();
+        for r in self.robots.values() {
+            let c = &r.counters;
+            t.sensor_packets += c.sensor_packets;
+            t.replies += c.replies;
+            t.heartbeats += c.heartbeats;
+            t.rejected.merge(&c.rejected);
+            t.lost += c.lost;
+            t.duplicates += c.duplicates;
+            t.reordered += c.reordered;
+            t.commands_sent += c.commands_sent;
+            t.commands_acked += c.commands_acked;
+            t.connections += c.connections;
+        }
+        t
+    }
+
+    /// Round-trip quantiles over all robots' kept samples, microseconds.
+    pub fn latency_quantiles_us(&self, qs: &[f64]) -> Vec<Option<u64>> {
+        let mut all = Latency::default();
+        for r in self.robots.values() {
+            for us in r.latency.samples_us() {
+                all.samples_us.push(us);
+            }
+        }
+        qs.iter().map(|&q| all.quantile_us(q)).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn packet(time_ms: u64) -> SensorPacket {
+        SensorPacket {
+            time_ms,
+            ..SensorPacket::default()
+        }
+    }
+
+    #[test]
+    fn latest_overwrites_and_intervals_follow_the_robot_clock() {
+        let mut f = Fleet::default();
+        let t0 = Duration::ZERO;
+        let connected = FleetEvent::Connected {
+            protocol: Protocol::Legacy,
+            name: "a".into(),
+        };
+        f.apply(1, connected.clone(), t0);
+        for ms in [1000, 1096, 1170, 1266] {
+            f.apply(
+                1,
+                FleetEvent::Sensor {
+                    packet: packet(ms),
+                    seq: None,
+                },
+                t0,
+            );
+        }
+        let r = f.robot(1).unwrap();
+        assert_eq!(r.latest.unwrap().packet.time_ms, 1266);
+        assert_eq!(r.latest.unwrap().count, 4);
+        assert_eq!(r.intervals.count, 3);
+        assert_eq!(r.intervals.min_ms, 74);
+        assert_eq!(r.intervals.max_ms, 96);
+        assert!((r.intervals.mean_ms - 266.0 / 3.0).abs() < 1e-9);
+
+        // A reboot: the clock restarts and the interval is unknown, not
+        // a huge wrapped number.
+        f.apply(1, FleetEvent::Disconnected, t0);
+        assert!(!f.robot(1).unwrap().connected);
+        f.apply(1, connected, t0);
+        f.apply(
+            1,
+            FleetEvent::Sensor {
+                packet: packet(20),
+                seq: None,
+            },
+            t0,
+        );
+        let r = f.robot(1).unwrap();
+        assert_eq!(r.latest.unwrap().sampling_interval_ms, None);
+        assert_eq!(r.counters.connections, 2);
+        assert_eq!(r.intervals.count, 3);
+    }
+
+    #[test]
+    fn totals_add_up_over_robots() {
+        let mut f = Fleet::default();
+        let t = Duration::ZERO;
+        for id in 0..3 {
+            f.apply(id, FleetEvent::CommandSent, t);
+            f.apply(
+                id,
+                FleetEvent::Sequence {
+                    lost: 2,
+                    duplicates: 1,
+                    reordered: 0,
+                },
+                t,
+            );
+            let mut rej = RejectCounts::default();
+            rej.record(crate::reject::RejectReason::Crc, 40);
+            f.apply(id, FleetEvent::Rejected(rej), t);
+        }
+        let tot = f.totals();
+        assert_eq!(tot.commands_sent, 3);
+        assert_eq!(tot.lost, 6);
+        assert_eq!(tot.duplicates, 3);
+        assert_eq!(tot.rejected.crc, 3);
+        assert_eq!(tot.rejected.bytes_discarded, 120);
+    }
+
+    #[test]
+    fn latency_window_wraps_and_quantiles_use_nearest_rank() {
+        let mut l = Latency::default();
+        for i in 0..(Latency::WINDOW as u64 + 10) {
+            l.record(Duration::from_micros(i));
+        }
+        assert_eq!(l.count, Latency::WINDOW as u64 + 10);
+        let s = l.samples_us();
+        assert_eq!(s.len(), Latency::WINDOW);
+        assert_eq!(s[0], 10);
+        assert_eq!(*s.last().unwrap(), Latency::WINDOW as u64 + 9);
+        assert_eq!(l.quantile_us(0.0), Some(10));
+        assert_eq!(l.quantile_us(1.0), Some(Latency::WINDOW as u64 + 9));
+        assert_eq!(l.quantile_us(1.5), None);
+        assert_eq!(Latency::default().quantile_us(0.5), None);
+    }
+}
