@@ -11,7 +11,11 @@
 //!   B and T, 9 actions with an 80 % / 20 % slip, bumps, tabular features.
 //! - [`mountain_car`]: the ch. 4 mountain car variant (Fig. 4.6) and the
 //!   classic car, bit-identical to Gymnasium's `MountainCar-v0`.
+//! - [`evobot`]: the simulated EvoBot of appendix A and ch. 5: eq. A.1
+//!   kinematics in the 1.8 m arena, the firmware's speed loop, encoders, IR,
+//!   optical flow, IMU and power sensors, and its sensor packet.
 
+pub mod evobot;
 pub mod geometry;
 pub mod mountain_car;
 pub mod nav_grid;
