@@ -68,12 +68,20 @@ pub struct Counters {
     pub lost: u64,
     /// Frames received twice (v2).
     pub duplicates: u64,
-    /// Frames older than one already seen (v2).
-    pub reordered: u64,
+    /// Frames that arrived after a gap had counted them lost (v2); they are
+    /// taken off `lost` again.
+    pub late: u64,
+    /// Frames too old to tell whether they were seen before (v2), dropped.
+    pub stale: u64,
     /// Commands sent.
     pub commands_sent: u64,
     /// Commands acknowledged (v2 ack, or the legacy echo).
     pub commands_acked: u64,
+    /// Commands that expected an answer and got none in time.
+    pub commands_unanswered: u64,
+    /// Commands not sent because the link's protocol cannot encode them
+    /// (an argument outside what the firmware parses).
+    pub commands_invalid: u64,
     /// Times this robot's link came up; more than 1 means it reconnected.
     pub connections: u64,
 }
@@ -201,6 +209,10 @@ pub enum FleetEvent {
         packet: SensorPacket,
         /// Its v2 sequence number, if any.
         seq: Option<u32>,
+        /// Whether it is newer than every packet before it. A late packet
+        /// (overtaken on the link) is counted but does not replace the
+        /// latest one: a controller always acts on the freshest data.
+        fresh: bool,
     },
     /// A reply arrived (for a command sent earlier).
     Reply(Reply),
@@ -213,14 +225,20 @@ pub enum FleetEvent {
     },
     /// A command was sent.
     CommandSent,
-    /// Frames were lost (sequence gap), duplicated or reordered.
+    /// A command that expected an answer got none in time.
+    CommandUnanswered,
+    /// A command could not be encoded for the link and was not sent.
+    CommandInvalid,
+    /// Frames were lost (sequence gap), duplicated, late or stale.
     Sequence {
         /// Frames missing.
         lost: u64,
         /// Frames seen twice.
         duplicates: u64,
-        /// Frames older than the newest.
-        reordered: u64,
+        /// Frames counted lost that arrived after all.
+        late: u64,
+        /// Frames too old to classify.
+        stale: u64,
     },
     /// The link's decoder rejected frames since its last report.
     Rejected(RejectCounts),
@@ -237,7 +255,7 @@ pub enum FleetEvent {
 /// fleet.apply(7, FleetEvent::Connected { protocol: Protocol::V2, name: "bot7".into() }, t);
 /// for (i, time_ms) in [100u64, 196, 292].into_iter().enumerate() {
 ///     let packet = SensorPacket { time_ms, ..SensorPacket::default() };
-///     fleet.apply(7, FleetEvent::Sensor { packet, seq: Some(i as u32) }, t);
+///     fleet.apply(7, FleetEvent::Sensor { packet, seq: Some(i as u32), fresh: true }, t);
 /// }
 /// let latest = fleet.robot(7).unwrap().latest.unwrap();
 /// assert_eq!(latest.packet.time_ms, 292);
@@ -264,8 +282,15 @@ impl Fleet {
                 // backwards and the interval is unknown, never negative.
             }
             FleetEvent::Disconnected => r.connected = false,
-            FleetEvent::Sensor { packet, seq } => {
+            FleetEvent::Sensor {
+                packet,
+                seq,
+                fresh,
+            } => {
                 r.counters.sensor_packets += 1;
+                if !fresh {
+                    return;
+                }
                 let interval = match r.latest {
                     Some(prev) if r.counters.sensor_packets > 1 => {
                         packet.time_ms.checked_sub(prev.packet.time_ms)
@@ -293,17 +318,34 @@ impl Fleet {
                 r.latency.record(rtt);
             }
             FleetEvent::CommandSent => r.counters.commands_sent += 1,
+            FleetEvent::CommandUnanswered => r.counters.commands_unanswered += 1,
+            FleetEvent::CommandInvalid => r.counters.commands_invalid += 1,
             FleetEvent::Sequence {
                 lost,
                 duplicates,
-                reordered,
+                late,
+                stale,
             } => {
-                r.counters.lost += lost;
+                r.counters.lost = (r.counters.lost + lost).saturating_sub(late);
                 r.counters.duplicates += duplicates;
-                r.counters.reordered += reordered;
+                r.counters.late += late;
+                r.counters.stale += stale;
             }
             FleetEvent::Rejected(counts) => r.counters.rejected.merge(&counts),
         }
+    }
+
+    /// Forget robot `id` if nothing but its connection was ever recorded
+    /// (a provisional identity a link gave up); returns whether it did.
+    pub fn forget_if_empty(&mut self, id: RobotId) -> bool {
+        let empty = self.robots.get(&id).is_some_and(|r| {
+            let c = &r.counters;
+            r.latest.is_none() && c.replies == 0 && c.heartbeats == 0 && c.commands_sent == 0 && c.connections <= 1
+        });
+        if empty {
+            self.robots.remove(&id);
+        }
+        empty
     }
 
     /// The record of robot `id`, if it was ever seen.
@@ -336,9 +378,12 @@ impl Fleet {
             t.rejected.merge(&c.rejected);
             t.lost += c.lost;
             t.duplicates += c.duplicates;
-            t.reordered += c.reordered;
+            t.late += c.late;
+            t.stale += c.stale;
             t.commands_sent += c.commands_sent;
             t.commands_acked += c.commands_acked;
+            t.commands_unanswered += c.commands_unanswered;
+            t.commands_invalid += c.commands_invalid;
             t.connections += c.connections;
         }
         t
@@ -382,6 +427,7 @@ mod tests {
                 FleetEvent::Sensor {
                     packet: packet(ms),
                     seq: None,
+                    fresh: true,
                 },
                 t0,
             );
@@ -404,6 +450,7 @@ mod tests {
             FleetEvent::Sensor {
                 packet: packet(20),
                 seq: None,
+                fresh: true,
             },
             t0,
         );
@@ -424,7 +471,8 @@ mod tests {
                 FleetEvent::Sequence {
                     lost: 2,
                     duplicates: 1,
-                    reordered: 0,
+                    late: 0,
+                    stale: 0,
                 },
                 t,
             );

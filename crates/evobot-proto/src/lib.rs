@@ -15,7 +15,12 @@
 //!   directions.
 //! - [`fleet`]: the server's bookkeeping of its robots (latest packet,
 //!   sampling intervals, counters, round trips), without IO.
-//! - `link` (feature `net`): TCP and serial transports as tokio streams.
+//! - [`session`]: one server-side link without IO: version negotiation,
+//!   decoding, command tracking, heartbeats.
+//! - `link`, `server`, `control` (feature `net`): TCP and serial transports
+//!   as tokio streams, the central server, and its JSON-lines controller API.
+//! - `robot` (feature `net`): a virtual EvoBot that behaves like the
+//!   firmware, with fault injection on its link.
 
 pub mod fleet;
 pub mod legacy;
@@ -23,4 +28,11 @@ pub mod legacy;
 pub mod link;
 pub mod message;
 pub mod reject;
+#[cfg(feature = "net")]
+pub mod robot;
+#[cfg(feature = "net")]
+pub mod control;
+#[cfg(feature = "net")]
+pub mod server;
+pub mod session;
 pub mod v2;

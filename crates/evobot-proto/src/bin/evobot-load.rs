@@ -1,2 +1,368 @@
-//! Work in progress.
-fn main() {}
+//! `evobot-load`: a load run of the central server with a fleet of virtual
+//! robots on loopback.
+//!
+//! ```text
+//! cargo build --release -p evobot-proto
+//! target/release/evobot-load --robots 1024 --seconds 60 --period-ms 70
+//! target/release/evobot-load --robots 1024 --seconds 60 --corrupt 0.01 --drop 0.01
+//! ```
+//!
+//! It starts `evobot-server` as a child process (so the server's CPU time
+//! and memory can be read from `/proc` apart from the fleet's), connects the
+//! robots to it over TCP, sends every robot a wheel command at a fixed rate
+//! through the control port, and at the end compares what the robots sent and
+//! what their fault injectors did with what the server counted.
+
+use std::collections::BTreeMap;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::{ExitCode, Stdio};
+use std::time::{Duration, Instant};
+
+use clap::{Parser, ValueEnum};
+use evobot_proto::control::{FleetStatus, Request, Response};
+use evobot_proto::fleet::Protocol;
+use evobot_proto::message::Command;
+use evobot_proto::robot::{FaultCounts, FaultRates, RobotReport, VirtualRobotConfig, run_tcp_robot};
+use serde::Serialize;
+use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
+use tokio::net::TcpStream;
+use tokio::sync::watch;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Proto {
+    V2,
+    Legacy,
+    /// Even ids v2, odd ids legacy.
+    Mixed,
+}
+
+#[derive(Debug, Parser)]
+#[command(version, about = "Load run: N virtual EvoBots against evobot-server on loopback")]
+struct Args {
+    /// Number of virtual robots.
+    #[arg(long, default_value_t = 1024)]
+    robots: u16,
+    /// Measured duration, seconds (after the warm-up).
+    #[arg(long, default_value_t = 60.0)]
+    seconds: f64,
+    /// Warm-up before measuring, seconds (connections and negotiation).
+    #[arg(long, default_value_t = 3.0)]
+    warmup: f64,
+    /// Sensor packet period, ms (packets go out once more than this has
+    /// passed; the thesis's 70 ms).
+    #[arg(long, default_value_t = 70)]
+    period_ms: u32,
+    /// The virtual firmware's main-loop period, ms (the real one waits
+    /// 20 ms; 1 ms makes the packet period close to --period-ms).
+    #[arg(long, default_value_t = 1)]
+    loop_ms: u32,
+    /// Protocol of the robots.
+    #[arg(long, value_enum, default_value_t = Proto::V2)]
+    protocol: Proto,
+    /// Rate of frames corrupted on the robots' uplinks.
+    #[arg(long, default_value_t = 0.0)]
+    corrupt: f64,
+    /// Rate of frames dropped on the robots' uplinks.
+    #[arg(long, default_value_t = 0.0)]
+    drop: f64,
+    /// Most bits one corruption flips.
+    #[arg(long, default_value_t = 16)]
+    max_flipped_bits: u32,
+    /// Every this many ms, every robot is sent a wheel command.
+    #[arg(long, default_value_t = 1000)]
+    command_every_ms: u64,
+    /// Root seed of the robots' noise and faults.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The server binary (default: evobot-server next to this one).
+    #[arg(long)]
+    server_bin: Option<PathBuf>,
+    /// Write the report as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+#[derive(Debug, Serialize)]
+struct LoadReport {
+    robots: u16,
+    protocol: String,
+    period_ms: u32,
+    loop_ms: u32,
+    measured_s: f64,
+    corrupt_rate: f64,
+    drop_rate: f64,
+    /// Sensor packets the server accepted per second over the window.
+    packets_per_s: f64,
+    /// All frames the robots sent, over the whole run.
+    robot_frames_sent: u64,
+    robot_sensor_frames: u64,
+    faults: FaultCounts,
+    server_sensor_packets: u64,
+    server_rejected: u64,
+    server_rejected_crc: u64,
+    server_rejected_framing: u64,
+    server_rejected_length: u64,
+    server_rejected_parse: u64,
+    server_lost_by_gap: u64,
+    server_duplicates: u64,
+    commands_sent: u64,
+    commands_acked: u64,
+    commands_unanswered: u64,
+    rtt_p50_us: Option<u64>,
+    rtt_p99_us: Option<u64>,
+    /// Server CPU over the window, as a fraction of one core.
+    server_cpu_cores: f64,
+    server_rss_kib: Option<u64>,
+    server_peak_rss_kib: Option<u64>,
+    /// Accepted sensor packets that no robot sent (must be 0): accepted
+    /// minus (sensor frames sent - corrupted - dropped - truncated).
+    excess_accepted: i64,
+    /// Frames that never arrived but the server did not count as lost,
+    /// rejected or duplicated (must be 0 for v2).
+    uncounted_loss: i64,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let rt = match tokio::runtime::Builder::new_multi_thread().enable_all().build() {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("evobot-load: runtime: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match rt.block_on(run(args)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("evobot-load: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+async fn control(addr: SocketAddr, req: &Request) -> Result<Response, String> {
+    let mut s = TcpStream::connect(addr).await.map_err(|e| format!("control connect: {e}"))?;
+    let mut line = serde_json::to_string(req).map_err(|e| e.to_string())?;
+    line.push('\n');
+    s.write_all(line.as_bytes()).await.map_err(|e| e.to_string())?;
+    let mut r = BufReader::new(s);
+    let mut back = String::new();
+    r.read_line(&mut back).await.map_err(|e| e.to_string())?;
+    serde_json::from_str(&back).map_err(|e| format!("control reply {back:?}: {e}"))
+}
+
+async fn status(addr: SocketAddr) -> Result<FleetStatus, String> {
+    match control(addr, &Request::Status).await? {
+        Response::Status(s) => Ok(s),
+        other => Err(format!("unexpected reply {other:?}")),
+    }
+}
+
+/// utime + stime of `pid`, in clock ticks, from /proc/PID/stat.
+fn cpu_ticks(pid: u32) -> Option<u64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The command name may hold spaces: fields count from after its ')'.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    Some(f.get(11)?.parse::<u64>().ok()? + f.get(12)?.parse::<u64>().ok()?)
+}
+
+fn status_kib(pid: u32, key: &str) -> Option<u64> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    s.lines()
+        .find(|l| l.starts_with(key))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
+}
+
+/// Clock ticks per second; Linux reports CPU times in USER_HZ, which is 100
+/// on every mainstream configuration.
+const USER_HZ: f64 = 100.0;
+
+async fn run(args: Args) -> Result<(), String> {
+    let rates = FaultRates {
+        corrupt: args.corrupt,
+        drop: args.drop,
+        max_flipped_bits: args.max_flipped_bits,
+        ..FaultRates::none()
+    };
+    rates.check().map_err(|e| e.to_string())?;
+    if !(args.seconds > 0.0 && args.warmup >= 0.0 && args.seconds.is_finite() && args.warmup.is_finite()) {
+        return Err("--seconds must be > 0 and --warmup >= 0".into());
+    }
+    let server_bin = match &args.server_bin {
+        Some(p) => p.clone(),
+        None => std::env::current_exe()
+            .map_err(|e| e.to_string())?
+            .with_file_name("evobot-server"),
+    };
+    let mut child = tokio::process::Command::new(&server_bin)
+        .args(["--listen", "127.0.0.1:0", "--control", "127.0.0.1:0", "--status-every", "0"])
+        .stderr(Stdio::piped())
+        .stdout(Stdio::null())
+        .kill_on_drop(true)
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", server_bin.display()))?;
+    let pid = child.id().ok_or("server exited at once")?;
+    let mut lines = BufReader::new(child.stderr.take().ok_or("no server stderr")?).lines();
+    let (mut robots_addr, mut control_addr) = (None, None);
+    while robots_addr.is_none() || control_addr.is_none() {
+        let line = lines
+            .next_line()
+            .await
+            .map_err(|e| e.to_string())?
+            .ok_or("server exited before listening")?;
+        let addr = line.split_whitespace().nth(4).and_then(|a| a.parse::<SocketAddr>().ok());
+        if line.contains("robots on tcp") {
+            robots_addr = addr;
+        } else if line.contains("control on tcp") {
+            control_addr = addr;
+        }
+    }
+    let (robots_addr, control_addr) = (robots_addr.unwrap(), control_addr.unwrap());
+    // Keep draining the server's stderr so it never blocks on a full pipe.
+    tokio::spawn(async move { while let Ok(Some(_)) = lines.next_line().await {} });
+    eprintln!("evobot-load: server pid {pid}, robots {robots_addr}, control {control_addr}");
+
+    let (stop_tx, stop_rx) = watch::channel(false);
+    let mut robots = tokio::task::JoinSet::new();
+    let period = Duration::from_millis(u64::from(args.period_ms));
+    for id in 0..args.robots {
+        let protocol = match args.protocol {
+            Proto::V2 => Protocol::V2,
+            Proto::Legacy => Protocol::Legacy,
+            Proto::Mixed if id % 2 == 0 => Protocol::V2,
+            Proto::Mixed => Protocol::Legacy,
+        };
+        let config = VirtualRobotConfig {
+            robot_id: id + 1,
+            name: format!("virt{}", id + 1),
+            protocol,
+            period_ms: args.period_ms,
+            loop_ms: args.loop_ms,
+            seed: args.seed.wrapping_mul(0x9E37_79B9).wrapping_add(u64::from(id)),
+            faults: rates,
+            ..VirtualRobotConfig::default()
+        };
+        // Stagger the starts over one period so packets do not all fall in
+        // the same millisecond, as independent robots would not.
+        let delay = period * u32::from(id) / u32::from(args.robots.max(1));
+        let stop = stop_rx.clone();
+        robots.spawn(async move {
+            tokio::time::sleep(delay).await;
+            run_tcp_robot(robots_addr, config, stop).await
+        });
+    }
+
+    tokio::time::sleep(Duration::from_secs_f64(args.warmup)).await;
+    let before = status(control_addr).await?;
+    let cpu_before = cpu_ticks(pid);
+    let t0 = Instant::now();
+    let window = Duration::from_secs_f64(args.seconds);
+    let mut tick = tokio::time::interval(Duration::from_millis(args.command_every_ms.max(1)));
+    let mut k = 0i32;
+    while t0.elapsed() < window {
+        tick.tick().await;
+        k += 1;
+        let speed = 50 + (k % 5) * 20;
+        let cmd = Command::SetWheelSpeeds {
+            left_mm_s: speed,
+            right_mm_s: -speed,
+            stop_after_ms: 500,
+        };
+        control(control_addr, &Request::Send { robot: None, command: cmd }).await?;
+    }
+    let measured = t0.elapsed().as_secs_f64();
+    let cpu_after = cpu_ticks(pid);
+    let rss = status_kib(pid, "VmRSS:");
+    let peak = status_kib(pid, "VmHWM:");
+    let after_window = status(control_addr).await?;
+
+    // Stop the robots, let the last frames arrive, then read the totals.
+    let _ = stop_tx.send(true);
+    let mut reports: BTreeMap<u16, RobotReport> = BTreeMap::new();
+    while let Some(r) = robots.join_next().await {
+        match r {
+            Ok(Ok(rep)) => {
+                reports.insert(rep.robot_id, rep);
+            }
+            Ok(Err(e)) => eprintln!("evobot-load: robot failed: {e}"),
+            Err(e) => eprintln!("evobot-load: robot task: {e}"),
+        }
+    }
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let end = status(control_addr).await?;
+    let _ = control(control_addr, &Request::Shutdown).await;
+    let _ = tokio::time::timeout(Duration::from_secs(10), child.wait()).await;
+
+    let mut faults = FaultCounts::default();
+    let (mut frames, mut sensor_frames) = (0u64, 0u64);
+    for r in reports.values() {
+        frames += r.frames_sent;
+        sensor_frames += r.sensor_frames;
+        let f = r.faults;
+        faults.frames += f.frames;
+        faults.corrupted += f.corrupted;
+        faults.dropped += f.dropped;
+        faults.duplicated += f.duplicated;
+        faults.delayed += f.delayed;
+        faults.truncated += f.truncated;
+    }
+    let t = end.totals;
+    let broken = faults.corrupted + faults.dropped + faults.truncated;
+    let intact_sensor_upper = sensor_frames as i64;
+    let report = LoadReport {
+        robots: args.robots,
+        protocol: format!("{:?}", args.protocol).to_lowercase(),
+        period_ms: args.period_ms,
+        loop_ms: args.loop_ms,
+        measured_s: measured,
+        corrupt_rate: args.corrupt,
+        drop_rate: args.drop,
+        packets_per_s: (after_window.totals.sensor_packets - before.totals.sensor_packets) as f64 / measured,
+        robot_frames_sent: frames,
+        robot_sensor_frames: sensor_frames,
+        faults,
+        server_sensor_packets: t.sensor_packets,
+        server_rejected: t.rejected.total(),
+        server_rejected_crc: t.rejected.crc,
+        server_rejected_framing: t.rejected.framing,
+        server_rejected_length: t.rejected.length,
+        server_rejected_parse: t.rejected.parse,
+        server_lost_by_gap: t.lost,
+        server_duplicates: t.duplicates,
+        commands_sent: t.commands_sent,
+        commands_acked: t.commands_acked,
+        commands_unanswered: t.commands_unanswered,
+        rtt_p50_us: after_window.rtt_p50_us,
+        rtt_p99_us: after_window.rtt_p99_us,
+        server_cpu_cores: match (cpu_before, cpu_after) {
+            (Some(a), Some(b)) => (b - a) as f64 / USER_HZ / measured,
+            _ => f64::NAN,
+        },
+        server_rss_kib: rss,
+        server_peak_rss_kib: peak,
+        // Every frame broken on the way may still have been a sensor frame;
+        // the accepted count can never exceed the intact ones.
+        excess_accepted: (t.sensor_packets as i64 - intact_sensor_upper).max(0),
+        uncounted_loss: frames as i64 + faults.duplicated as i64
+            - (t.sensor_packets + t.replies + t.heartbeats) as i64
+            - t.duplicates as i64
+            - (t.lost as i64).max(broken as i64)
+            - hello_frames(&reports),
+    };
+    let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+    println!("{json}");
+    if let Some(p) = &args.json {
+        std::fs::write(p, &json).map_err(|e| format!("{}: {e}", p.display()))?;
+    }
+    Ok(())
+}
+
+/// Frames of the handshake, which the fleet counters do not count as data.
+fn hello_frames(reports: &BTreeMap<u16, RobotReport>) -> i64 {
+    reports.values().map(|r| r.handshake_frames as i64).sum()
+}

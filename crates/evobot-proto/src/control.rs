@@ -1,0 +1,275 @@
+//! The controller API of the central server, as data.
+//!
+//! An agent (an RL learner, the A.3 tracking and consensus controllers, a
+//! test) talks to a running server over its control port: one JSON object per
+//! line in, one per line out. In-process agents use
+//! [`ServerHandle`](crate::server::ServerHandle) directly and get the same
+//! types.
+//!
+//! ```
+//! use evobot_proto::control::Request;
+//! use evobot_proto::message::Command;
+//! let line = r#"{"op":"send","robot":3,"command":{"SetWheelSpeeds":{"left_mm_s":100,"right_mm_s":100,"stop_after_ms":0}}}"#;
+//! let req: Request = serde_json::from_str(line).unwrap();
+//! assert_eq!(req, Request::Send { robot: Some(3), command: Command::SetWheelSpeeds { left_mm_s: 100, right_mm_s: 100, stop_after_ms: 0 } });
+//! ```
+
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use crate::fleet::{Counters, Fleet, Latest, Protocol, RobotId};
+use crate::message::Command;
+
+/// A request on the control port.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "op", rename_all = "snake_case")]
+pub enum Request {
+    /// The fleet's status: one row per robot and the totals.
+    Status,
+    /// The latest sensor packet of one robot.
+    Latest {
+        /// The robot.
+        robot: RobotId,
+    },
+    /// Send a command to one robot, or to every connected robot when
+    /// `robot` is null or absent.
+    Send {
+        /// The robot, or none for all.
+        #[serde(default)]
+        robot: Option<RobotId>,
+        /// The command.
+        command: Command,
+    },
+    /// Stop the server cleanly.
+    Shutdown,
+}
+
+/// The answer to a [`Request`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "reply", rename_all = "snake_case")]
+pub enum Response {
+    /// Answer to [`Request::Status`].
+    Status(FleetStatus),
+    /// Answer to [`Request::Latest`]; `latest` is null before the first
+    /// packet.
+    Latest {
+        /// The robot asked about.
+        robot: RobotId,
+        /// Its latest packet.
+        latest: Option<Latest>,
+    },
+    /// Answer to [`Request::Send`]: how many robots the command was queued
+    /// for.
+    Sent {
+        /// Robots reached.
+        robots: usize,
+    },
+    /// Answer to [`Request::Shutdown`].
+    ShuttingDown,
+    /// The request failed.
+    Error {
+        /// Why.
+        message: String,
+    },
+}
+
+/// One robot's row of the status view.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobotStatus {
+    /// Robot id.
+    pub id: RobotId,
+    /// Announced or configured name.
+    pub name: String,
+    /// Protocol of the current or last link.
+    pub protocol: Option<Protocol>,
+    /// Whether a link is up.
+    pub connected: bool,
+    /// Counters.
+    pub counters: Counters,
+    /// Median command round trip, us.
+    pub rtt_p50_us: Option<u64>,
+    /// 99th-percentile command round trip, us.
+    pub rtt_p99_us: Option<u64>,
+    /// Mean robot-clock sampling interval, ms.
+    pub mean_interval_ms: Option<f64>,
+    /// Age of the latest packet, ms.
+    pub latest_age_ms: Option<u64>,
+}
+
+/// The status view of the whole fleet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FleetStatus {
+    /// Server uptime, ms.
+    pub uptime_ms: u64,
+    /// Robots with a link up.
+    pub connected: usize,
+    /// Totals over all robots.
+    pub totals: Counters,
+    /// Fleet-wide median round trip, us.
+    pub rtt_p50_us: Option<u64>,
+    /// Fleet-wide 99th-percentile round trip, us.
+    pub rtt_p99_us: Option<u64>,
+    /// One row per robot ever seen, by id.
+    pub robots: Vec<RobotStatus>,
+}
+
+impl FleetStatus {
+    /// Summarise `fleet` at server time `now`.
+    pub fn of(fleet: &Fleet, now: Duration) -> Self {
+        let robots: Vec<RobotStatus> = fleet
+            .robots()
+            .map(|(id, r)| RobotStatus {
+                id,
+                name: r.name.clone(),
+                protocol: r.protocol,
+                connected: r.connected,
+                counters: r.counters,
+                rtt_p50_us: r.latency.quantile_us(0.5),
+                rtt_p99_us: r.latency.quantile_us(0.99),
+                mean_interval_ms: (r.intervals.count > 0).then_some(r.intervals.mean_ms),
+                latest_age_ms: r
+                    .latest
+                    .map(|l| now.saturating_sub(l.received_at).as_millis() as u64),
+            })
+            .collect();
+        let q = fleet.latency_quantiles_us(&[0.5, 0.99]);
+        Self {
+            uptime_ms: now.as_millis() as u64,
+            connected: robots.iter().filter(|r| r.connected).count(),
+            totals: fleet.totals(),
+            rtt_p50_us: q[0],
+            rtt_p99_us: q[1],
+            robots,
+        }
+    }
+
+    /// A fixed-width terminal table, one line per robot, totals last.
+    ///
+    /// ```
+    /// use std::time::Duration;
+    /// use evobot_proto::control::FleetStatus;
+    /// use evobot_proto::fleet::Fleet;
+    /// let table = FleetStatus::of(&Fleet::default(), Duration::ZERO).table();
+    /// assert!(table.starts_with("  id"));
+    /// ```
+    pub fn table(&self) -> String {
+        fn opt<T: std::fmt::Display>(v: Option<T>) -> String {
+            v.map_or_else(|| "-".to_string(), |v| v.to_string())
+        }
+        let mut s = format!(
+            "{:>4} {:<12} {:<6} {:>4} {:>9} {:>7} {:>6} {:>5} {:>8} {:>8} {:>8} {:>7}\n",
+            "id", "name", "proto", "up", "packets", "reject", "lost", "dup", "acked", "p50 us", "p99 us", "dt ms"
+        );
+        for r in &self.robots {
+            s.push_str(&format!(
+                "{:>4} {:<12} {:<6} {:>4} {:>9} {:>7} {:>6} {:>5} {:>8} {:>8} {:>8} {:>7}\n",
+                r.id,
+                r.name.chars().take(12).collect::<String>(),
+                r.protocol.map_or("-", |p| match p {
+                    Protocol::Legacy => "legacy",
+                    Protocol::V2 => "v2",
+                }),
+                if r.connected { "yes" } else { "no" },
+                r.counters.sensor_packets,
+                r.counters.rejected.total(),
+                r.counters.lost,
+                r.counters.duplicates,
+                r.counters.commands_acked,
+                opt(r.rtt_p50_us),
+                opt(r.rtt_p99_us),
+                opt(r.mean_interval_ms.map(|m| format!("{m:.1}"))),
+            ));
+        }
+        let t = &self.totals;
+        s.push_str(&format!(
+            "{:>4} {:<12} {:<6} {:>4} {:>9} {:>7} {:>6} {:>5} {:>8} {:>8} {:>8} {:>7}\n",
+            "all",
+            format!("{} robots", self.robots.len()),
+            "",
+            self.connected,
+            t.sensor_packets,
+            t.rejected.total(),
+            t.lost,
+            t.duplicates,
+            t.commands_acked,
+            opt(self.rtt_p50_us),
+            opt(self.rtt_p99_us),
+            "",
+        ));
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fleet::FleetEvent;
+
+    #[test]
+    fn requests_and_responses_round_trip_through_json() {
+        let reqs = [
+            Request::Status,
+            Request::Latest { robot: 2 },
+            Request::Send {
+                robot: None,
+                command: Command::Stop,
+            },
+            Request::Shutdown,
+        ];
+        for r in reqs {
+            let line = serde_json::to_string(&r).unwrap();
+            assert!(!line.contains('\n'));
+            assert_eq!(serde_json::from_str::<Request>(&line).unwrap(), r);
+        }
+        // `robot` may be omitted to mean every robot.
+        let all: Request = serde_json::from_str(r#"{"op":"send","command":"Stop"}"#).unwrap();
+        assert_eq!(
+            all,
+            Request::Send {
+                robot: None,
+                command: Command::Stop
+            }
+        );
+        assert!(serde_json::from_str::<Request>(r#"{"op":"fly"}"#).is_err());
+    }
+
+    #[test]
+    fn status_counts_connected_robots_and_ages() {
+        let mut f = Fleet::default();
+        let t0 = Duration::from_millis(100);
+        f.apply(
+            1,
+            FleetEvent::Connected {
+                protocol: Protocol::V2,
+                name: "one".into(),
+            },
+            t0,
+        );
+        f.apply(
+            1,
+            FleetEvent::Sensor {
+                packet: Default::default(),
+                seq: Some(0),
+                fresh: true,
+            },
+            t0,
+        );
+        f.apply(
+            2,
+            FleetEvent::Connected {
+                protocol: Protocol::Legacy,
+                name: "two".into(),
+            },
+            t0,
+        );
+        f.apply(2, FleetEvent::Disconnected, t0);
+        let s = FleetStatus::of(&f, Duration::from_millis(350));
+        assert_eq!(s.connected, 1);
+        assert_eq!(s.robots[0].latest_age_ms, Some(250));
+        assert_eq!(s.robots[1].latest_age_ms, None);
+        assert_eq!(s.table().lines().count(), 4);
+        let back: FleetStatus = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+        assert_eq!(back, s);
+    }
+}

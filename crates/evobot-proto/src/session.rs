@@ -1,0 +1,579 @@
+//! One server-side link, sans-IO: bytes and commands in; fleet events and
+//! bytes out. The server's link task (or a test) feeds it and drains it, in
+//! the style of quinn-proto's `Connection`.
+//!
+//! Version negotiation: a v2 robot speaks first, with a hello. A legacy
+//! robot (the real firmware) says nothing until told `&` once it has booted
+//! (its shell prints a banner and a prompt, which is not v2). So a session
+//! waits up to [`SessionConfig::negotiation_timeout`] for the first bytes:
+//! v2 sync bytes make it a v2 session; anything else, or silence, makes it a
+//! legacy session, which sends `&` to enter machine mode (`&` is ignored by a
+//! robot already in machine mode, so it is always safe).
+
+use std::collections::VecDeque;
+use std::time::Duration;
+
+use crate::fleet::{FleetEvent, Protocol, RobotId};
+use crate::legacy;
+use crate::message::{Command, Reply, Uplink};
+use crate::reject::RejectCounts;
+use crate::v2;
+
+/// How a session behaves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionConfig {
+    /// Time to wait for a v2 hello before speaking legacy.
+    pub negotiation_timeout: Duration,
+    /// v2: send a heartbeat after this long without sending anything.
+    pub heartbeat_interval: Duration,
+    /// A command that expects an answer and gets none within this is
+    /// counted unanswered.
+    pub answer_timeout: Duration,
+    /// How often the link task calls [`Session::tick`].
+    pub tick_interval: Duration,
+}
+
+impl Default for SessionConfig {
+    fn default() -> Self {
+        Self {
+            negotiation_timeout: Duration::from_millis(500),
+            heartbeat_interval: Duration::from_secs(1),
+            answer_timeout: Duration::from_secs(2),
+            tick_interval: Duration::from_millis(50),
+        }
+    }
+}
+
+/// What a session reports.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SessionEvent {
+    /// The link's robot is known: events that follow are its.
+    Identified {
+        /// The robot.
+        robot_id: RobotId,
+        /// The protocol the link speaks.
+        protocol: Protocol,
+        /// The robot's name (its hello's, or the link's description).
+        name: String,
+    },
+    /// Something for the fleet's bookkeeping of the identified robot.
+    Fleet(FleetEvent),
+}
+
+/// A command waiting for its answer.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    /// v2: the command frame's sequence number.
+    seq: Option<u32>,
+    /// Legacy: the reply the firmware gives to it.
+    answer: Option<AnswerKind>,
+    sent_at: Duration,
+}
+
+/// The kind of legacy reply a command gets, for matching echoes to
+/// commands (the firmware answers in order, one line per command).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum AnswerKind {
+    MachineMode,
+    EndConnection,
+    Connection,
+    Motor,
+    MotorScale,
+    EncoderCalibration,
+    FlowCalibration,
+    Imu,
+    Yaw,
+    Flow,
+    Ir,
+    Current,
+}
+
+impl AnswerKind {
+    /// What the firmware answers to `cmd`, if anything (`ros_shell_connection`:
+    /// `s`, `A` (a sensor packet, indistinguishable from the stream) and the
+    /// calibration triggers get no line; `M`, `K`, `k` answer only valid
+    /// arguments).
+    fn of_command(cmd: &Command) -> Option<Self> {
+        use Command as C;
+        Some(match cmd {
+            C::EnterMachineMode => Self::MachineMode,
+            C::LeaveMachineMode => Self::EndConnection,
+            C::Connect => Self::Connection,
+            C::SetWheelSpeeds { .. } => Self::Motor,
+            C::MotorScale {
+                left_pct,
+                right_pct,
+            } if (1..=100).contains(left_pct) && (1..=100).contains(right_pct) => Self::MotorScale,
+            C::EncoderCalibration {
+                increment_milli,
+                wheelbase_milli,
+            } if *increment_milli > 0 && *wheelbase_milli > 0 => Self::EncoderCalibration,
+            C::FlowCalibration {
+                left_px_per_mm_milli,
+                right_px_per_mm_milli,
+                distance_um,
+            } if *left_px_per_mm_milli > 0 && *right_px_per_mm_milli > 0 && *distance_um > 0 => {
+                Self::FlowCalibration
+            }
+            C::ReadImu => Self::Imu,
+            C::ReadYaw => Self::Yaw,
+            C::ReadFlow => Self::Flow,
+            C::ReadIr => Self::Ir,
+            C::ReadCurrent => Self::Current,
+            _ => return None,
+        })
+    }
+
+    fn of_reply(reply: &Reply) -> Option<Self> {
+        Some(match reply {
+            Reply::MachineMode => Self::MachineMode,
+            Reply::EndConnection => Self::EndConnection,
+            Reply::Connection => Self::Connection,
+            Reply::Motor { .. } => Self::Motor,
+            Reply::MotorScale { .. } => Self::MotorScale,
+            Reply::EncoderCalibration { .. } => Self::EncoderCalibration,
+            Reply::FlowCalibration { .. } => Self::FlowCalibration,
+            Reply::Imu { .. } => Self::Imu,
+            Reply::Yaw(_) => Self::Yaw,
+            Reply::Flow(_) => Self::Flow,
+            Reply::Ir(_) => Self::Ir,
+            Reply::Current(_) => Self::Current,
+            Reply::Text(_) => return None,
+        })
+    }
+}
+
+#[derive(Debug)]
+enum State {
+    Negotiating { buffered: Vec<u8> },
+    Legacy {
+        decoder: legacy::UplinkDecoder,
+        /// Until the first legacy frame is accepted, the first bytes are
+        /// kept: a v2 robot that booted slower than the negotiation timeout
+        /// is still recognised by its hello.
+        probe: Option<Vec<u8>>,
+    },
+    V2 { decoder: v2::Decoder, robot_id: Option<RobotId> },
+}
+
+/// One link's protocol state.
+///
+/// ```
+/// use std::time::Duration;
+/// use evobot_proto::session::{Session, SessionConfig, SessionEvent};
+/// use evobot_proto::fleet::Protocol;
+/// let mut s = Session::new(SessionConfig::default(), 5, "ttyUSB0", Duration::ZERO);
+/// // Silence past the negotiation timeout: the robot is a legacy one.
+/// s.tick(Duration::from_secs(1));
+/// assert!(matches!(s.poll_event(), Some(SessionEvent::Identified { robot_id: 5, protocol: Protocol::Legacy, .. })));
+/// let mut out = Vec::new();
+/// while s.poll_transmit(&mut out) {}
+/// assert_eq!(out, b"&"); // enter machine mode
+/// ```
+#[derive(Debug)]
+pub struct Session {
+    config: SessionConfig,
+    state: State,
+    legacy_id: RobotId,
+    name: String,
+    started: Duration,
+    events: VecDeque<SessionEvent>,
+    transmit: VecDeque<Vec<u8>>,
+    pending: VecDeque<Pending>,
+    reported_rejects: RejectCounts,
+    uplink_seq: v2::SeqTracker,
+    next_seq: u32,
+    last_sent: Duration,
+    last_robot_time: u32,
+}
+
+/// Bytes buffered while the protocol is undecided; a v2 hello is far
+/// shorter, and a legacy banner needs no more to be recognised.
+const NEGOTIATION_BYTES: usize = 64;
+
+impl Session {
+    /// A session on a new link opened at `now`. `legacy_id` is the robot's id
+    /// if it turns out to speak legacy (which carries no id); `name`
+    /// describes the link.
+    pub fn new(config: SessionConfig, legacy_id: RobotId, name: impl Into<String>, now: Duration) -> Self {
+        Self {
+            config,
+            state: State::Negotiating {
+                buffered: Vec::new(),
+            },
+            legacy_id,
+            name: name.into(),
+            started: now,
+            events: VecDeque::new(),
+            transmit: VecDeque::new(),
+            pending: VecDeque::new(),
+            reported_rejects: RejectCounts::default(),
+            uplink_seq: v2::SeqTracker::new(),
+            next_seq: 0,
+            last_sent: now,
+            last_robot_time: 0,
+        }
+    }
+
+    /// How often the link task should call [`Session::tick`].
+    pub fn tick_interval(&self) -> Duration {
+        self.config.tick_interval
+    }
+
+    /// The protocol, once decided.
+    pub fn protocol(&self) -> Option<Protocol> {
+        match self.state {
+            State::Negotiating { .. } => None,
+            State::Legacy { .. } => Some(Protocol::Legacy),
+            State::V2 { .. } => Some(Protocol::V2),
+        }
+    }
+
+    /// Bytes arrived from the robot at `now`.
+    pub fn receive(&mut self, bytes: &[u8], now: Duration) {
+        if let State::Negotiating { buffered } = &mut self.state {
+            let take = bytes.len().min(NEGOTIATION_BYTES.saturating_sub(buffered.len()));
+            buffered.extend_from_slice(&bytes[..take]);
+            match v2::detect(buffered) {
+                v2::Detected::V2 => {
+                    let first = std::mem::take(buffered);
+                    self.state = State::V2 {
+                        decoder: v2::Decoder::new(v2::Limits::default()),
+                        robot_id: None,
+                    };
+                    self.feed(&first, now);
+                    self.feed(&bytes[take..], now);
+                }
+                v2::Detected::Legacy => {
+                    let first = std::mem::take(buffered);
+                    self.become_legacy(now);
+                    self.feed(&first, now);
+                    self.feed(&bytes[take..], now);
+                }
+                v2::Detected::Undecided => {}
+            }
+        } else {
+            self.feed(bytes, now);
+        }
+        self.report_rejects();
+    }
+
+    /// Time passed: negotiation timeout, heartbeats, answer timeouts.
+    pub fn tick(&mut self, now: Duration) {
+        if matches!(self.state, State::Negotiating { .. })
+            && now.saturating_sub(self.started) >= self.config.negotiation_timeout
+        {
+            let buffered = match &mut self.state {
+                State::Negotiating { buffered } => std::mem::take(buffered),
+                _ => Vec::new(),
+            };
+            self.become_legacy(now);
+            self.feed(&buffered, now);
+            self.report_rejects();
+        }
+        if matches!(self.state, State::V2 { robot_id: Some(_), .. })
+            && now.saturating_sub(self.last_sent) >= self.config.heartbeat_interval
+        {
+            self.send_v2(v2::Message::Heartbeat, now);
+        }
+        while let Some(p) = self.pending.front() {
+            if now.saturating_sub(p.sent_at) < self.config.answer_timeout {
+                break;
+            }
+            self.pending.pop_front();
+            self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
+        }
+    }
+
+    /// Send `command` to the robot at `now`. Before the protocol is known it
+    /// is dropped and counted unanswered, since no encoding is safe yet.
+    pub fn send_command(&mut self, command: Command, now: Duration) {
+        match &self.state {
+            State::Negotiating { .. } => {
+                self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
+                return;
+            }
+            State::Legacy { .. } => {
+                let mut out = Vec::new();
+                if legacy::encode_command(&command, &mut out).is_err() {
+                    self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandInvalid));
+                    return;
+                }
+                self.transmit.push_back(out);
+                self.last_sent = now;
+                if let Some(answer) = AnswerKind::of_command(&command) {
+                    self.pending.push_back(Pending {
+                        seq: None,
+                        answer: Some(answer),
+                        sent_at: now,
+                    });
+                }
+            }
+            State::V2 { .. } => {
+                let seq = self.send_v2(v2::Message::Command(command), now);
+                self.pending.push_back(Pending {
+                    seq: Some(seq),
+                    answer: None,
+                    sent_at: now,
+                });
+            }
+        }
+        self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandSent));
+    }
+
+    /// The next event, if any.
+    pub fn poll_event(&mut self) -> Option<SessionEvent> {
+        self.events.pop_front()
+    }
+
+    /// Append the next chunk of bytes to send to `out`; `false` when there
+    /// is nothing left.
+    pub fn poll_transmit(&mut self, out: &mut Vec<u8>) -> bool {
+        match self.transmit.pop_front() {
+            Some(bytes) => {
+                out.extend_from_slice(&bytes);
+                true
+            }
+            None => false,
+        }
+    }
+
+    fn v2_params(&self) -> v2::SessionParams {
+        v2::SessionParams {
+            heartbeat_ms: self.config.heartbeat_interval.as_millis() as u32,
+            timeout_ms: (4 * self.config.heartbeat_interval).as_millis() as u32,
+            ..v2::SessionParams::default()
+        }
+    }
+
+    fn become_legacy(&mut self, now: Duration) {
+        self.state = State::Legacy {
+            decoder: legacy::UplinkDecoder::new(legacy::UplinkLimits::default()),
+            probe: Some(Vec::new()),
+        };
+        self.events.push_back(SessionEvent::Identified {
+            robot_id: self.legacy_id,
+            protocol: Protocol::Legacy,
+            name: self.name.clone(),
+        });
+        // Enter machine mode; its answer is matched like any other.
+        let mut out = Vec::new();
+        if legacy::encode_command(&Command::EnterMachineMode, &mut out).is_ok() {
+            self.transmit.push_back(out);
+        }
+        self.last_sent = now;
+    }
+
+    fn feed(&mut self, bytes: &[u8], now: Duration) {
+        if bytes.is_empty() {
+            return;
+        }
+        match &mut self.state {
+            State::Negotiating { .. } => {}
+            State::Legacy { decoder, probe } => {
+                if let Some(p) = probe {
+                    let take = bytes.len().min(NEGOTIATION_BYTES.saturating_sub(p.len()));
+                    p.extend_from_slice(&bytes[..take]);
+                    if v2::detect(p) == v2::Detected::V2 {
+                        let first = std::mem::take(p);
+                        // Not a legacy robot after all: start over as v2.
+                        // The identity announced as legacy is withdrawn
+                        // by the v2 identification that follows.
+                        self.state = State::V2 {
+                            decoder: v2::Decoder::new(v2::Limits::default()),
+                            robot_id: None,
+                        };
+                        self.reported_rejects = RejectCounts::default();
+                        self.feed(&first, now);
+                        self.feed(&bytes[take..], now);
+                        return;
+                    }
+                }
+                decoder.feed(bytes);
+                let mut got = Vec::new();
+                while let Some(msg) = decoder.poll() {
+                    got.push(msg);
+                }
+                if !got.is_empty() {
+                    *probe = None;
+                }
+                for msg in got {
+                    self.on_legacy(msg, now);
+                }
+            }
+            State::V2 { decoder, .. } => {
+                decoder.feed(bytes);
+                let mut got = Vec::new();
+                while let Some(frame) = decoder.poll() {
+                    got.push(frame);
+                }
+                for frame in got {
+                    self.on_v2(frame, now);
+                }
+            }
+        }
+    }
+
+    fn on_legacy(&mut self, msg: Uplink, now: Duration) {
+        match msg {
+            Uplink::Sensor(packet) => self
+                .events
+                .push_back(SessionEvent::Fleet(FleetEvent::Sensor {
+                    packet,
+                    seq: None,
+                    fresh: true,
+                })),
+            Uplink::Reply(reply) => {
+                if let Some(kind) = AnswerKind::of_reply(&reply)
+                    && let Some(i) = self.pending.iter().position(|p| p.answer == Some(kind))
+                {
+                    let p = self.pending.remove(i).expect("index from position");
+                    self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandAcked {
+                        rtt: now.saturating_sub(p.sent_at),
+                    }));
+                }
+                self.events.push_back(SessionEvent::Fleet(FleetEvent::Reply(reply)));
+            }
+        }
+    }
+
+    fn on_v2(&mut self, frame: v2::Frame, now: Duration) {
+        let State::V2 { robot_id, .. } = &self.state else {
+            return;
+        };
+        if robot_id.is_none() {
+            // Nothing counts before the hello: a robot's first frame names it.
+            let v2::Message::Hello(hello) = &frame.message else {
+                return;
+            };
+            let answer = v2::answer_hello(hello, frame.robot_id, &self.v2_params());
+            if !matches!(answer, v2::Message::HelloAck(_)) {
+                // No common version: say so and stay unidentified.
+                self.send_v2(answer, now);
+                return;
+            }
+            if let State::V2 { robot_id, .. } = &mut self.state {
+                *robot_id = Some(frame.robot_id);
+            }
+            let name = if hello.name.is_empty() {
+                self.name.clone()
+            } else {
+                hello.name.clone()
+            };
+            self.events.push_back(SessionEvent::Identified {
+                robot_id: frame.robot_id,
+                protocol: Protocol::V2,
+                name,
+            });
+            self.uplink_seq = v2::SeqTracker::new();
+            self.uplink_seq.observe(frame.seq);
+            self.last_robot_time = frame.robot_time_ms;
+            self.send_v2(answer, now);
+            return;
+        }
+        let mut fresh = true;
+        let seq_event = |lost, duplicates, late, stale| {
+            SessionEvent::Fleet(FleetEvent::Sequence {
+                lost,
+                duplicates,
+                late,
+                stale,
+            })
+        };
+        match self.uplink_seq.observe(frame.seq) {
+            v2::SeqStatus::First | v2::SeqStatus::InOrder => {}
+            v2::SeqStatus::Gap(lost) => self.events.push_back(seq_event(u64::from(lost), 0, 0, 0)),
+            // Seen before: a repeat carries nothing new.
+            v2::SeqStatus::Duplicate => {
+                self.events.push_back(seq_event(0, 1, 0, 0));
+                return;
+            }
+            // Counted lost by a gap, arrived after all: new, but older than
+            // what the controller already has.
+            v2::SeqStatus::Late => {
+                self.events.push_back(seq_event(0, 0, 1, 0));
+                fresh = false;
+            }
+            v2::SeqStatus::Stale => {
+                self.events.push_back(seq_event(0, 0, 0, 1));
+                return;
+            }
+        }
+        self.last_robot_time = frame.robot_time_ms;
+        match frame.message {
+            v2::Message::Sensor(packet) => self.events.push_back(SessionEvent::Fleet(FleetEvent::Sensor {
+                packet,
+                seq: Some(frame.seq),
+                fresh,
+            })),
+            v2::Message::Reply(reply) => self.events.push_back(SessionEvent::Fleet(FleetEvent::Reply(reply))),
+            v2::Message::Heartbeat => self.events.push_back(SessionEvent::Fleet(FleetEvent::Heartbeat)),
+            v2::Message::CommandAck(ack) => {
+                if let Some(i) = self.pending.iter().position(|p| p.seq == Some(ack.acked_seq)) {
+                    let p = self.pending.remove(i).expect("index from position");
+                    self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandAcked {
+                        rtt: now.saturating_sub(p.sent_at),
+                    }));
+                }
+            }
+            // A second hello on the same link is a robot that restarted
+            // without the link noticing: answer it again.
+            v2::Message::Hello(hello) => {
+                let answer = v2::answer_hello(&hello, frame.robot_id, &self.v2_params());
+                self.send_v2(answer, now);
+            }
+            // The robot is going away; the link's end will say so.
+            v2::Message::Bye(_) => {}
+            // Robots never send these; ignore rather than fail.
+            v2::Message::HelloAck(_) | v2::Message::Command(_) => {}
+        }
+    }
+
+    /// Encode `message` as the next downlink frame; returns its sequence
+    /// number.
+    fn send_v2(&mut self, message: v2::Message, now: Duration) -> u32 {
+        let robot_id = match self.state {
+            State::V2 { robot_id, .. } => robot_id.unwrap_or(0),
+            _ => 0,
+        };
+        let seq = self.next_seq;
+        self.next_seq = self.next_seq.wrapping_add(1);
+        let frame = v2::Frame {
+            robot_id,
+            seq,
+            // Downlink frames echo the robot's latest clock (docs/protocol.md).
+            robot_time_ms: self.last_robot_time,
+            message,
+        };
+        let mut out = Vec::new();
+        // Server messages are small and bounded; an encoding failure would be
+        // a bug in the message set, not bad input, and the frame is dropped.
+        if v2::encode(&frame, &mut out).is_ok() {
+            self.transmit.push_back(out);
+        }
+        self.last_sent = now;
+        seq
+    }
+
+    fn report_rejects(&mut self) {
+        // Until the robot is known, rejects stay in the decoder's counts and
+        // go out with the first report after identification: none is lost.
+        let now = match &self.state {
+            State::Negotiating { .. } | State::V2 { robot_id: None, .. } => return,
+            State::Legacy { decoder, .. } => *decoder.rejects(),
+            State::V2 { decoder, .. } => *decoder.rejects(),
+        };
+        if now != self.reported_rejects {
+            let r = &self.reported_rejects;
+            let delta = RejectCounts {
+                crc: now.crc.saturating_sub(r.crc),
+                framing: now.framing.saturating_sub(r.framing),
+                length: now.length.saturating_sub(r.length),
+                parse: now.parse.saturating_sub(r.parse),
+                bytes_discarded: now.bytes_discarded.saturating_sub(r.bytes_discarded),
+            };
+            self.reported_rejects = now;
+            self.events.push_back(SessionEvent::Fleet(FleetEvent::Rejected(delta)));
+        }
+    }
+}
