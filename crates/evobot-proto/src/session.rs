@@ -515,6 +515,10 @@ impl Session {
                         rtt: now.saturating_sub(p.sent_at),
                     }));
                 }
+                // A one-shot reading rides on its acknowledgement.
+                if let Some(reply) = ack.reply {
+                    self.events.push_back(SessionEvent::Fleet(FleetEvent::Reply(reply)));
+                }
             }
             // A second hello on the same link is a robot that restarted
             // without the link noticing: answer it again.
