@@ -14,6 +14,7 @@
 //! assert_eq!(req, Request::Send { robot: Some(3), command: Command::SetWheelSpeeds { left_mm_s: 100, right_mm_s: 100, stop_after_ms: 0 } });
 //! ```
 
+use std::collections::BTreeMap;
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
@@ -112,6 +113,10 @@ pub struct FleetStatus {
     pub rtt_p99_us: Option<u64>,
     /// One row per robot ever seen, by id.
     pub robots: Vec<RobotStatus>,
+    /// Serial ports that could not be opened, with the last error; they
+    /// are retried.
+    #[serde(default)]
+    pub link_errors: BTreeMap<String, String>,
 }
 
 impl FleetStatus {
@@ -141,6 +146,7 @@ impl FleetStatus {
             rtt_p50_us: q[0],
             rtt_p99_us: q[1],
             robots,
+            link_errors: BTreeMap::new(),
         }
     }
 
@@ -197,6 +203,9 @@ impl FleetStatus {
             opt(self.rtt_p99_us),
             "",
         ));
+        for (path, err) in &self.link_errors {
+            s.push_str(&format!("link down: {path}: {err}\n"));
+        }
         s
     }
 }

@@ -61,8 +61,9 @@ pub enum Command {
     EnterMachineMode,
     /// `$`: leave machine mode (answered `End Connection\n\r` plus CRC).
     LeaveMachineMode,
-    /// `?`: connection check; also resets the dead-reckoning odometry.
-    /// Answered [`Reply::Connection`] (`EBOTDEMO\n\r`).
+    /// `?`: connection check; also zeroes the per-packet flow and IMU
+    /// increments (`reckon.reset()`), not the encoder counts. Answered
+    /// [`Reply::Connection`] (`EBOTDEMO\n\r`).
     Connect,
     /// `A`: send one sensor packet now.
     RequestSensors,
@@ -76,7 +77,10 @@ pub enum Command {
         /// Stop both motors after this many ms; 0 runs on.
         stop_after_ms: u32,
     },
-    /// `s`: stop both motors.
+    /// `s`: on the legacy firmware this zeroes the motor outputs once
+    /// (`MOTOR_STOP`), and the 50 ms speed loop drives them again towards
+    /// the set-points: `w0;0;0;` is the reliable stop there. Over v2 the
+    /// virtual robot stops for good (set-points and outputs).
     Stop,
     /// `M<L%>;<R%>;`: motor scale in percent, each in 1..=100 (the firmware
     /// ignores other values). Answered [`Reply::MotorScale`].
@@ -182,8 +186,9 @@ pub enum Reply {
     Ir([i32; 5]),
     /// `I<mA>;\n\r` (`%3.3f`): current in mA.
     Current(f64),
-    /// Any other CRC-checked line (the boot shell's output, for example),
-    /// without its `\n\r`.
+    /// Any other CRC-checked line, without its `\n\r`. The firmware sends
+    /// none (its boot shell output is not framed); this keeps unknown lines
+    /// of other firmware versions instead of dropping them.
     Text(String),
 }
 

@@ -13,7 +13,7 @@
 //! identity on the wire, so each connection gets a fresh id from
 //! [`ServerConfig::legacy_tcp_ids`].
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
@@ -101,6 +101,7 @@ struct Shared {
     start: Instant,
     fleet: Mutex<Fleet>,
     links: Mutex<HashMap<RobotId, LinkEntry>>,
+    link_errors: Mutex<BTreeMap<String, String>>,
     shutdown: watch::Sender<bool>,
 }
 
@@ -117,6 +118,10 @@ impl Shared {
 
     fn links(&self) -> MutexGuard<'_, HashMap<RobotId, LinkEntry>> {
         self.links.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn link_errors(&self) -> MutexGuard<'_, BTreeMap<String, String>> {
+        self.link_errors.lock().unwrap_or_else(|e| e.into_inner())
     }
 }
 
@@ -159,7 +164,9 @@ impl ServerHandle {
     /// The status view.
     pub fn status(&self) -> FleetStatus {
         let now = self.now();
-        FleetStatus::of(&self.shared.fleet(), now)
+        let mut s = FleetStatus::of(&self.shared.fleet(), now);
+        s.link_errors = self.shared.link_errors().clone();
+        s
     }
 
     /// Ids of the robots with a link up.
@@ -256,6 +263,7 @@ impl Server {
             start: Instant::now(),
             fleet: Mutex::new(Fleet::default()),
             links: Mutex::new(HashMap::new()),
+            link_errors: Mutex::new(BTreeMap::new()),
             shutdown,
         });
         let handle = ServerHandle { shared };
@@ -373,11 +381,15 @@ async fn serve_serial(
     while !handle.is_shutting_down() {
         match open_serial(&spec.path, spec.baud) {
             Ok(link) => {
+                handle.shared.link_errors().remove(&spec.path);
                 let id = link_ids.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 let s = Session::new(session.clone(), spec.robot_id, spec.path.clone(), handle.now());
                 run_link(link.into_stream(), handle.clone(), s, id).await;
             }
-            Err(_) => {}
+            // Not silent: the status view shows why the port is not up.
+            Err(e) => {
+                handle.shared.link_errors().insert(spec.path.clone(), e.to_string());
+            }
         }
         tokio::select! {
             _ = tokio::time::sleep(retry) => {}

@@ -94,8 +94,10 @@ struct LoadReport {
     drop_rate: f64,
     /// Sensor packets the server accepted per second over the window.
     packets_per_s: f64,
-    /// All frames the robots sent, over the whole run.
-    robot_frames_sent: u64,
+    /// Mean robot-clock interval between packets, ms, over robots.
+    mean_interval_ms: f64,
+    /// Frames the robots' firmware produced, over the whole run.
+    robot_frames: u64,
     robot_sensor_frames: u64,
     faults: FaultCounts,
     server_sensor_packets: u64,
@@ -106,21 +108,25 @@ struct LoadReport {
     server_rejected_parse: u64,
     server_lost_by_gap: u64,
     server_duplicates: u64,
+    server_late: u64,
     commands_sent: u64,
     commands_acked: u64,
     commands_unanswered: u64,
     rtt_p50_us: Option<u64>,
     rtt_p99_us: Option<u64>,
-    /// Server CPU over the window, as a fraction of one core.
+    /// Server CPU over the window, in cores (1.0 = one core busy).
     server_cpu_cores: f64,
     server_rss_kib: Option<u64>,
     server_peak_rss_kib: Option<u64>,
-    /// Accepted sensor packets that no robot sent (must be 0): accepted
-    /// minus (sensor frames sent - corrupted - dropped - truncated).
-    excess_accepted: i64,
-    /// Frames that never arrived but the server did not count as lost,
-    /// rejected or duplicated (must be 0 for v2).
-    uncounted_loss: i64,
+    /// Sensor packets accepted beyond those sent: must be 0.
+    excess_accepted: u64,
+    /// v2: frames the server counted lost by sequence gap, against the
+    /// frames broken on the way except those after each robot's last intact
+    /// frame (no later frame reveals them). Equal means every broken frame
+    /// was counted lost and none was accepted.
+    expected_lost: u64,
+    /// v2: `server_lost_by_gap == expected_lost` and duplicates match.
+    loss_accounted: Option<bool>,
 }
 
 fn main() -> ExitCode {
@@ -303,17 +309,11 @@ async fn run(args: Args) -> Result<(), String> {
     for r in reports.values() {
         frames += r.frames_sent;
         sensor_frames += r.sensor_frames;
-        let f = r.faults;
-        faults.frames += f.frames;
-        faults.corrupted += f.corrupted;
-        faults.dropped += f.dropped;
-        faults.duplicated += f.duplicated;
-        faults.delayed += f.delayed;
-        faults.truncated += f.truncated;
+        faults.merge(&r.faults);
     }
     let t = end.totals;
-    let broken = faults.corrupted + faults.dropped + faults.truncated;
-    let intact_sensor_upper = sensor_frames as i64;
+    let intervals: Vec<f64> = end.robots.iter().filter_map(|r| r.mean_interval_ms).collect();
+    let expected_lost = faults.broken() - faults.trailing_broken;
     let report = LoadReport {
         robots: args.robots,
         protocol: format!("{:?}", args.protocol).to_lowercase(),
@@ -323,7 +323,8 @@ async fn run(args: Args) -> Result<(), String> {
         corrupt_rate: args.corrupt,
         drop_rate: args.drop,
         packets_per_s: (after_window.totals.sensor_packets - before.totals.sensor_packets) as f64 / measured,
-        robot_frames_sent: frames,
+        mean_interval_ms: intervals.iter().sum::<f64>() / intervals.len().max(1) as f64,
+        robot_frames: frames,
         robot_sensor_frames: sensor_frames,
         faults,
         server_sensor_packets: t.sensor_packets,
@@ -334,6 +335,7 @@ async fn run(args: Args) -> Result<(), String> {
         server_rejected_parse: t.rejected.parse,
         server_lost_by_gap: t.lost,
         server_duplicates: t.duplicates,
+        server_late: t.late,
         commands_sent: t.commands_sent,
         commands_acked: t.commands_acked,
         commands_unanswered: t.commands_unanswered,
@@ -345,14 +347,10 @@ async fn run(args: Args) -> Result<(), String> {
         },
         server_rss_kib: rss,
         server_peak_rss_kib: peak,
-        // Every frame broken on the way may still have been a sensor frame;
-        // the accepted count can never exceed the intact ones.
-        excess_accepted: (t.sensor_packets as i64 - intact_sensor_upper).max(0),
-        uncounted_loss: frames as i64 + faults.duplicated as i64
-            - (t.sensor_packets + t.replies + t.heartbeats) as i64
-            - t.duplicates as i64
-            - (t.lost as i64).max(broken as i64)
-            - hello_frames(&reports),
+        excess_accepted: t.sensor_packets.saturating_sub(sensor_frames),
+        expected_lost,
+        loss_accounted: matches!(args.protocol, Proto::V2)
+            .then_some(t.lost == expected_lost && t.duplicates == faults.duplicated),
     };
     let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     println!("{json}");
@@ -362,7 +360,3 @@ async fn run(args: Args) -> Result<(), String> {
     Ok(())
 }
 
-/// Frames of the handshake, which the fleet counters do not count as data.
-fn hello_frames(reports: &BTreeMap<u16, RobotReport>) -> i64 {
-    reports.values().map(|r| r.handshake_frames as i64).sum()
-}

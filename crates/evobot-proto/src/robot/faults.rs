@@ -105,6 +105,28 @@ pub struct FaultCounts {
     pub delayed: u64,
     /// Frames cut short.
     pub truncated: u64,
+    /// Broken frames (corrupted, dropped, truncated) after the last frame
+    /// that went through intact: a receiver counting sequence gaps cannot
+    /// see these until a later frame arrives.
+    pub trailing_broken: u64,
+}
+
+impl FaultCounts {
+    /// Frames that did not arrive intact.
+    pub fn broken(&self) -> u64 {
+        self.corrupted + self.dropped + self.truncated
+    }
+
+    /// Add another robot's counts.
+    pub fn merge(&mut self, o: &FaultCounts) {
+        self.frames += o.frames;
+        self.corrupted += o.corrupted;
+        self.dropped += o.dropped;
+        self.duplicated += o.duplicated;
+        self.delayed += o.delayed;
+        self.truncated += o.truncated;
+        self.trailing_broken += o.trailing_broken;
+    }
 }
 
 /// Applies [`FaultRates`] to frames, from its own seeded stream.
@@ -143,7 +165,18 @@ impl FaultInjector {
     /// assert!(f.apply(b"frame".to_vec(), Duration::ZERO).is_empty());
     /// assert_eq!(f.counts().dropped, 1);
     /// ```
-    pub fn apply(&mut self, mut frame: Vec<u8>, now: Duration) -> Vec<(Duration, Vec<u8>)> {
+    pub fn apply(&mut self, frame: Vec<u8>, now: Duration) -> Vec<(Duration, Vec<u8>)> {
+        let before = self.counts.broken();
+        let out = self.fault(frame, now);
+        if self.counts.broken() > before {
+            self.counts.trailing_broken += 1;
+        } else {
+            self.counts.trailing_broken = 0;
+        }
+        out
+    }
+
+    fn fault(&mut self, mut frame: Vec<u8>, now: Duration) -> Vec<(Duration, Vec<u8>)> {
         self.counts.frames += 1;
         if frame.is_empty() {
             return vec![(now, frame)];

@@ -34,6 +34,12 @@ impl VersionSet {
     pub const V2: VersionSet = VersionSet(1 << 2);
 
     /// This set plus version `v` (ignored when `v > 31`).
+    ///
+    /// ```
+    /// use evobot_proto::v2::VersionSet;
+    /// assert_eq!(VersionSet::EMPTY.with(2), VersionSet::V2);
+    /// assert_eq!(VersionSet::EMPTY.with(40), VersionSet::EMPTY);
+    /// ```
     pub const fn with(self, v: u8) -> VersionSet {
         if v < 32 {
             VersionSet(self.0 | (1 << v))
@@ -43,11 +49,22 @@ impl VersionSet {
     }
 
     /// Whether version `v` is in the set.
+    ///
+    /// ```
+    /// assert!(evobot_proto::v2::VersionSet::V2.contains(2));
+    /// ```
     pub const fn contains(self, v: u8) -> bool {
         v < 32 && self.0 & (1 << v) != 0
     }
 
     /// The highest version in both sets, the one a server chooses.
+    ///
+    /// ```
+    /// use evobot_proto::v2::VersionSet;
+    /// let server = VersionSet::V2.with(3);
+    /// assert_eq!(VersionSet(u32::MAX).highest_common(server), Some(3));
+    /// assert_eq!(VersionSet::EMPTY.highest_common(server), None);
+    /// ```
     pub const fn highest_common(self, other: VersionSet) -> Option<u8> {
         let common = self.0 & other.0;
         if common == 0 {
@@ -197,6 +214,12 @@ impl MessageType {
     ];
 
     /// The type with this type byte, if any.
+    ///
+    /// ```
+    /// use evobot_proto::v2::MessageType;
+    /// assert_eq!(MessageType::from_u8(5), Some(MessageType::Command));
+    /// assert_eq!(MessageType::from_u8(8), None);
+    /// ```
     pub fn from_u8(byte: u8) -> Option<MessageType> {
         MessageType::ALL.get(usize::from(byte)).copied()
     }
@@ -259,6 +282,12 @@ pub enum Message {
 
 impl Message {
     /// The header type byte of this message.
+    ///
+    /// ```
+    /// use evobot_proto::v2::{ByeReason, Message, MessageType};
+    /// assert_eq!(Message::Bye(ByeReason::Shutdown).message_type() as u8, 7);
+    /// assert_eq!(Message::Heartbeat.message_type(), MessageType::Heartbeat);
+    /// ```
     pub fn message_type(&self) -> MessageType {
         match self {
             Message::Hello(_) => MessageType::Hello,
