@@ -415,7 +415,11 @@ async fn run_link<S: ByteStream>(mut stream: S, handle: ServerHandle, mut sessio
                 Ok(0) | Err(_) => open = false,
                 Ok(n) => session.receive(&buf[..n], shared.now()),
             },
-            Some(cmd) = command_rx.recv() => session.send_command(cmd, shared.now()),
+            Some(cmd) = command_rx.recv() => {
+                // Only identified links are reachable, so this cannot fail;
+                // if it did, the command is dropped with the link's state.
+                let _ = session.send_command(cmd, shared.now());
+            }
             _ = tick.tick() => session.tick(shared.now()),
             _ = shutdown.changed() => open = false,
         }

@@ -60,6 +60,11 @@ pub enum SessionEvent {
     Fleet(FleetEvent),
 }
 
+/// A command was given to a session whose robot is not identified yet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("the link's robot is not identified yet")]
+pub struct NotIdentified;
+
 /// A command waiting for its answer.
 #[derive(Debug, Clone, Copy)]
 struct Pending {
@@ -185,11 +190,23 @@ pub struct Session {
     next_seq: u32,
     last_sent: Duration,
     last_robot_time: u32,
+    negotiation_discarded: usize,
 }
 
-/// Bytes buffered while the protocol is undecided; a v2 hello is far
-/// shorter, and a legacy banner needs no more to be recognised.
-const NEGOTIATION_BYTES: usize = 64;
+/// Bytes kept to recognise the protocol: the newest ones, as a sliding
+/// window, so a v2 header is found after any amount of line noise. Two
+/// largest v2 frames always hold a whole header.
+const NEGOTIATION_BYTES: usize = 2 * v2::MAX_FRAME_LEN;
+
+/// Append `bytes` to the sliding window `window` of at most
+/// [`NEGOTIATION_BYTES`].
+fn slide(window: &mut Vec<u8>, bytes: &[u8]) {
+    let keep = bytes.len().min(NEGOTIATION_BYTES);
+    window.extend_from_slice(&bytes[bytes.len() - keep..]);
+    if window.len() > NEGOTIATION_BYTES {
+        window.drain(..window.len() - NEGOTIATION_BYTES);
+    }
+}
 
 impl Session {
     /// A session on a new link opened at `now`. `legacy_id` is the robot's id
@@ -212,6 +229,7 @@ impl Session {
             next_seq: 0,
             last_sent: now,
             last_robot_time: 0,
+            negotiation_discarded: 0,
         }
     }
 
@@ -232,8 +250,11 @@ impl Session {
     /// Bytes arrived from the robot at `now`.
     pub fn receive(&mut self, bytes: &[u8], now: Duration) {
         if let State::Negotiating { buffered } = &mut self.state {
-            let take = bytes.len().min(NEGOTIATION_BYTES.saturating_sub(buffered.len()));
-            buffered.extend_from_slice(&bytes[..take]);
+            let offered = buffered.len() + bytes.len();
+            slide(buffered, bytes);
+            // Noise that slid out of the window is reported as a framing
+            // reject once the robot is known.
+            self.negotiation_discarded += offered - buffered.len();
             match v2::detect(buffered) {
                 v2::Detected::V2 => {
                     let first = std::mem::take(buffered);
@@ -242,13 +263,11 @@ impl Session {
                         robot_id: None,
                     };
                     self.feed(&first, now);
-                    self.feed(&bytes[take..], now);
                 }
                 v2::Detected::Legacy => {
                     let first = std::mem::take(buffered);
                     self.become_legacy(now);
                     self.feed(&first, now);
-                    self.feed(&bytes[take..], now);
                 }
                 v2::Detected::Undecided => {}
             }
@@ -285,19 +304,20 @@ impl Session {
         }
     }
 
-    /// Send `command` to the robot at `now`. Before the protocol is known it
-    /// is dropped and counted unanswered, since no encoding is safe yet.
-    pub fn send_command(&mut self, command: Command, now: Duration) {
+    /// Send `command` to the robot at `now`.
+    ///
+    /// Before the robot is identified no encoding is known to be safe, and
+    /// there is no robot to count the command against: that is
+    /// [`NotIdentified`], and nothing is sent. (The server only hands
+    /// commands to identified links.)
+    pub fn send_command(&mut self, command: Command, now: Duration) -> Result<(), NotIdentified> {
         match &self.state {
-            State::Negotiating { .. } => {
-                self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
-                return;
-            }
+            State::Negotiating { .. } | State::V2 { robot_id: None, .. } => return Err(NotIdentified),
             State::Legacy { .. } => {
                 let mut out = Vec::new();
                 if legacy::encode_command(&command, &mut out).is_err() {
                     self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandInvalid));
-                    return;
+                    return Ok(());
                 }
                 self.transmit.push_back(out);
                 self.last_sent = now;
@@ -319,6 +339,7 @@ impl Session {
             }
         }
         self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandSent));
+        Ok(())
     }
 
     /// The next event, if any.
@@ -372,9 +393,10 @@ impl Session {
             State::Negotiating { .. } => {}
             State::Legacy { decoder, probe } => {
                 if let Some(p) = probe {
-                    let take = bytes.len().min(NEGOTIATION_BYTES.saturating_sub(p.len()));
-                    p.extend_from_slice(&bytes[..take]);
+                    slide(p, bytes);
                     if v2::detect(p) == v2::Detected::V2 {
+                        // The legacy decoder has already counted the bytes
+                        // before the window; the window goes to v2.
                         let first = std::mem::take(p);
                         // Not a legacy robot after all: start over as v2.
                         // The identity announced as legacy is withdrawn
@@ -385,7 +407,6 @@ impl Session {
                         };
                         self.reported_rejects = RejectCounts::default();
                         self.feed(&first, now);
-                        self.feed(&bytes[take..], now);
                         return;
                     }
                 }
@@ -567,15 +588,19 @@ impl Session {
             State::Legacy { decoder, .. } => *decoder.rejects(),
             State::V2 { decoder, .. } => *decoder.rejects(),
         };
-        if now != self.reported_rejects {
+        let discarded = std::mem::take(&mut self.negotiation_discarded);
+        if now != self.reported_rejects || discarded > 0 {
             let r = &self.reported_rejects;
-            let delta = RejectCounts {
+            let mut delta = RejectCounts {
                 crc: now.crc.saturating_sub(r.crc),
                 framing: now.framing.saturating_sub(r.framing),
                 length: now.length.saturating_sub(r.length),
                 parse: now.parse.saturating_sub(r.parse),
                 bytes_discarded: now.bytes_discarded.saturating_sub(r.bytes_discarded),
             };
+            if discarded > 0 {
+                delta.record(crate::reject::RejectReason::Framing, discarded);
+            }
             self.reported_rejects = now;
             self.events.push_back(SessionEvent::Fleet(FleetEvent::Rejected(delta)));
         }

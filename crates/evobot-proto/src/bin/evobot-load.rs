@@ -121,8 +121,8 @@ struct LoadReport {
     /// Sensor packets accepted beyond those sent: must be 0.
     excess_accepted: u64,
     /// v2: frames the server counted lost by sequence gap, against the
-    /// frames broken on the way except those after each robot's last intact
-    /// frame (no later frame reveals them). Equal means every broken frame
+    /// frames broken on the way except those before each robot's first and
+    /// after its last intact frame (no frame around them reveals them). Equal means every broken frame
     /// was counted lost and none was accepted.
     expected_lost: u64,
     /// v2: `server_lost_by_gap == expected_lost` and duplicates match.
@@ -313,7 +313,11 @@ async fn run(args: Args) -> Result<(), String> {
     }
     let t = end.totals;
     let intervals: Vec<f64> = end.robots.iter().filter_map(|r| r.mean_interval_ms).collect();
-    let expected_lost = faults.broken() - faults.trailing_broken;
+    // A robot whose every frame broke would count in both; none does at the
+    // rates this tool is for, and saturating keeps the figure meaningful.
+    let expected_lost = faults
+        .broken()
+        .saturating_sub(faults.trailing_broken + faults.leading_broken);
     let report = LoadReport {
         robots: args.robots,
         protocol: format!("{:?}", args.protocol).to_lowercase(),

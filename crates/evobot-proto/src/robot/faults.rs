@@ -109,6 +109,9 @@ pub struct FaultCounts {
     /// that went through intact: a receiver counting sequence gaps cannot
     /// see these until a later frame arrives.
     pub trailing_broken: u64,
+    /// Broken frames before the first intact one: a receiver starts
+    /// counting at the first frame it sees, so it cannot see these either.
+    pub leading_broken: u64,
 }
 
 impl FaultCounts {
@@ -126,6 +129,7 @@ impl FaultCounts {
         self.delayed += o.delayed;
         self.truncated += o.truncated;
         self.trailing_broken += o.trailing_broken;
+        self.leading_broken += o.leading_broken;
     }
 }
 
@@ -135,6 +139,7 @@ pub struct FaultInjector {
     rates: FaultRates,
     rng: ChaCha8Rng,
     counts: FaultCounts,
+    intact_seen: bool,
 }
 
 impl FaultInjector {
@@ -145,6 +150,7 @@ impl FaultInjector {
             rates,
             rng,
             counts: FaultCounts::default(),
+            intact_seen: false,
         })
     }
 
@@ -170,8 +176,12 @@ impl FaultInjector {
         let out = self.fault(frame, now);
         if self.counts.broken() > before {
             self.counts.trailing_broken += 1;
+            if !self.intact_seen {
+                self.counts.leading_broken += 1;
+            }
         } else {
             self.counts.trailing_broken = 0;
+            self.intact_seen = true;
         }
         out
     }
