@@ -79,6 +79,11 @@ pub struct Counters {
     pub commands_acked: u64,
     /// Commands that expected an answer and got none in time.
     pub commands_unanswered: u64,
+    /// v2 command frames sent again for want of an acknowledgement.
+    pub commands_retransmitted: u64,
+    /// v2 wheel commands replaced by a newer one before their
+    /// acknowledgement (no longer retransmitted).
+    pub commands_superseded: u64,
     /// Commands not sent because the link's protocol cannot encode them
     /// (an argument outside what the firmware parses).
     pub commands_invalid: u64,
@@ -229,6 +234,10 @@ pub enum FleetEvent {
     CommandUnanswered,
     /// A command could not be encoded for the link and was not sent.
     CommandInvalid,
+    /// A command frame was sent again.
+    CommandRetransmitted,
+    /// A wheel command was replaced by a newer one before its ack.
+    CommandSuperseded,
     /// Frames were lost (sequence gap), duplicated, late or stale.
     Sequence {
         /// Frames missing.
@@ -320,6 +329,8 @@ impl Fleet {
             FleetEvent::CommandSent => r.counters.commands_sent += 1,
             FleetEvent::CommandUnanswered => r.counters.commands_unanswered += 1,
             FleetEvent::CommandInvalid => r.counters.commands_invalid += 1,
+            FleetEvent::CommandRetransmitted => r.counters.commands_retransmitted += 1,
+            FleetEvent::CommandSuperseded => r.counters.commands_superseded += 1,
             FleetEvent::Sequence {
                 lost,
                 duplicates,
@@ -384,6 +395,8 @@ impl Fleet {
             t.commands_acked += c.commands_acked;
             t.commands_unanswered += c.commands_unanswered;
             t.commands_invalid += c.commands_invalid;
+            t.commands_retransmitted += c.commands_retransmitted;
+            t.commands_superseded += c.commands_superseded;
             t.connections += c.connections;
         }
         t

@@ -449,6 +449,9 @@ async fn run_link<S: ByteStream>(mut stream: S, handle: ServerHandle, mut sessio
                             fleet.get_or_insert_with(|| shared.fleet()).apply(id, e, now);
                         }
                     }
+                    // Section 10: a silent v2 link is lost; closing it lets
+                    // the robot (or its reconnect loop) start over.
+                    SessionEvent::TimedOut => open = false,
                 }
             }
         }

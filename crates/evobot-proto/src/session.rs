@@ -22,12 +22,23 @@ use crate::v2;
 /// How a session behaves.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SessionConfig {
-    /// Time to wait for a v2 hello before speaking legacy.
+    /// Time to wait for a v2 hello before speaking legacy (three hello
+    /// intervals, so one or two lost hellos do not demote a v2 robot).
     pub negotiation_timeout: Duration,
-    /// v2: send a heartbeat after this long without sending anything.
+    /// v2: send a heartbeat after this long without sending anything; also
+    /// offered to the robot in the `HelloAck`.
     pub heartbeat_interval: Duration,
-    /// A command that expects an answer and gets none within this is
-    /// counted unanswered.
+    /// v2: a link that delivers no valid frame for this long is lost
+    /// (offered to the robot too, which then stops its motors).
+    pub link_timeout: Duration,
+    /// v2: a command not acknowledged within this is sent again, byte for
+    /// byte.
+    pub ack_timeout: Duration,
+    /// v2: retransmissions of one command before it is counted unanswered.
+    pub max_retransmits: u32,
+    /// Legacy: a command whose echo has not come within this is counted
+    /// unanswered (legacy commands are never retransmitted: the firmware
+    /// cannot tell a repeat from a new command).
     pub answer_timeout: Duration,
     /// How often the link task calls [`Session::tick`].
     pub tick_interval: Duration,
@@ -36,10 +47,13 @@ pub struct SessionConfig {
 impl Default for SessionConfig {
     fn default() -> Self {
         Self {
-            negotiation_timeout: Duration::from_millis(500),
-            heartbeat_interval: Duration::from_secs(1),
+            negotiation_timeout: Duration::from_millis(u64::from(v2::HELLO_WAIT_MS)),
+            heartbeat_interval: Duration::from_millis(u64::from(v2::DEFAULT_HEARTBEAT_MS)),
+            link_timeout: Duration::from_millis(u64::from(v2::DEFAULT_TIMEOUT_MS)),
+            ack_timeout: Duration::from_millis(300),
+            max_retransmits: 3,
             answer_timeout: Duration::from_secs(2),
-            tick_interval: Duration::from_millis(50),
+            tick_interval: Duration::from_millis(20),
         }
     }
 }
@@ -58,6 +72,9 @@ pub enum SessionEvent {
     },
     /// Something for the fleet's bookkeeping of the identified robot.
     Fleet(FleetEvent),
+    /// v2: nothing valid arrived for [`SessionConfig::link_timeout`]: the
+    /// link is lost and should be closed.
+    TimedOut,
 }
 
 /// A command was given to a session whose robot is not identified yet.
@@ -66,13 +83,22 @@ pub enum SessionEvent {
 pub struct NotIdentified;
 
 /// A command waiting for its answer.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Pending {
     /// v2: the command frame's sequence number.
     seq: Option<u32>,
     /// Legacy: the reply the firmware gives to it.
     answer: Option<AnswerKind>,
+    /// First sent; round trips are measured from here.
     sent_at: Duration,
+    /// v2: the frame, for retransmission byte for byte.
+    frame: Vec<u8>,
+    /// v2: last (re)sent.
+    last_sent: Duration,
+    /// v2: retransmissions so far.
+    retransmits: u32,
+    /// v2: a wheel command, which a newer wheel command supersedes.
+    wheels: bool,
 }
 
 /// The kind of legacy reply a command gets, for matching echoes to
@@ -169,7 +195,7 @@ enum State {
 /// use evobot_proto::fleet::Protocol;
 /// let mut s = Session::new(SessionConfig::default(), 5, "ttyUSB0", Duration::ZERO);
 /// // Silence past the negotiation timeout: the robot is a legacy one.
-/// s.tick(Duration::from_secs(1));
+/// s.tick(Duration::from_secs(2));
 /// assert!(matches!(s.poll_event(), Some(SessionEvent::Identified { robot_id: 5, protocol: Protocol::Legacy, .. })));
 /// let mut out = Vec::new();
 /// while s.poll_transmit(&mut out) {}
@@ -191,6 +217,11 @@ pub struct Session {
     last_sent: Duration,
     last_robot_time: u32,
     negotiation_discarded: usize,
+    /// Server time of the last valid frame (v2 link timeout).
+    last_heard: Duration,
+    timed_out: bool,
+    /// Sequence number and robot time of the last hello taken.
+    last_hello: Option<(u32, u32)>,
 }
 
 /// Bytes kept to recognise the protocol: the newest ones, as a sliding
@@ -230,6 +261,9 @@ impl Session {
             last_sent: now,
             last_robot_time: 0,
             negotiation_discarded: 0,
+            last_heard: now,
+            timed_out: false,
+            last_hello: None,
         }
     }
 
@@ -290,16 +324,58 @@ impl Session {
             self.feed(&buffered, now);
             self.report_rejects();
         }
-        if matches!(self.state, State::V2 { robot_id: Some(_), .. })
-            && now.saturating_sub(self.last_sent) >= self.config.heartbeat_interval
-        {
-            self.send_v2(v2::Message::Heartbeat, now);
-        }
-        while let Some(p) = self.pending.front() {
-            if now.saturating_sub(p.sent_at) < self.config.answer_timeout {
-                break;
+        let identified_v2 = matches!(self.state, State::V2 { robot_id: Some(_), .. });
+        if identified_v2 {
+            if now.saturating_sub(self.last_heard) >= self.config.link_timeout {
+                if !self.timed_out {
+                    self.timed_out = true;
+                    self.fail_pending();
+                    self.events.push_back(SessionEvent::TimedOut);
+                }
+                return;
             }
-            self.pending.pop_front();
+            if now.saturating_sub(self.last_sent) >= self.config.heartbeat_interval {
+                self.send_v2(v2::Message::Heartbeat, now);
+            }
+            // Section 11 of docs/protocol.md: resend unacknowledged commands
+            // byte for byte, then give up.
+            let mut failed = 0;
+            let mut resend = Vec::new();
+            let (ack_timeout, max) = (self.config.ack_timeout, self.config.max_retransmits);
+            self.pending.retain_mut(|p| {
+                if now.saturating_sub(p.last_sent) < ack_timeout {
+                    return true;
+                }
+                if p.retransmits >= max {
+                    failed += 1;
+                    return false;
+                }
+                p.retransmits += 1;
+                p.last_sent = now;
+                resend.push(p.frame.clone());
+                true
+            });
+            for frame in resend {
+                self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandRetransmitted));
+                self.transmit.push_back(frame);
+                self.last_sent = now;
+            }
+            for _ in 0..failed {
+                self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
+            }
+        } else {
+            while let Some(p) = self.pending.front() {
+                if now.saturating_sub(p.sent_at) < self.config.answer_timeout {
+                    break;
+                }
+                self.pending.pop_front();
+                self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
+            }
+        }
+    }
+
+    fn fail_pending(&mut self) {
+        for _ in self.pending.drain(..) {
             self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
         }
     }
@@ -326,15 +402,34 @@ impl Session {
                         seq: None,
                         answer: Some(answer),
                         sent_at: now,
+                        frame: Vec::new(),
+                        last_sent: now,
+                        retransmits: 0,
+                        wheels: false,
                     });
                 }
             }
             State::V2 { .. } => {
+                let wheels = matches!(command, Command::SetWheelSpeeds { .. });
+                if wheels {
+                    // A newer wheel command makes an unacknowledged older
+                    // one moot: it is no longer retransmitted.
+                    let before = self.pending.len();
+                    self.pending.retain(|p| !p.wheels);
+                    for _ in self.pending.len()..before {
+                        self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandSuperseded));
+                    }
+                }
                 let seq = self.send_v2(v2::Message::Command(command), now);
+                let frame = self.transmit.back().cloned().unwrap_or_default();
                 self.pending.push_back(Pending {
                     seq: Some(seq),
                     answer: None,
                     sent_at: now,
+                    frame,
+                    last_sent: now,
+                    retransmits: 0,
+                    wheels,
                 });
             }
         }
@@ -362,7 +457,7 @@ impl Session {
     fn v2_params(&self) -> v2::SessionParams {
         v2::SessionParams {
             heartbeat_ms: self.config.heartbeat_interval.as_millis() as u32,
-            timeout_ms: (4 * self.config.heartbeat_interval).as_millis() as u32,
+            timeout_ms: self.config.link_timeout.as_millis() as u32,
             ..v2::SessionParams::default()
         }
     }
@@ -462,6 +557,7 @@ impl Session {
         let State::V2 { robot_id, .. } = &self.state else {
             return;
         };
+        self.last_heard = now;
         if robot_id.is_none() {
             // Nothing counts before the hello: a robot's first frame names it.
             let v2::Message::Hello(hello) = &frame.message else {
@@ -489,6 +585,31 @@ impl Session {
             self.uplink_seq = v2::SeqTracker::new();
             self.uplink_seq.observe(frame.seq);
             self.last_robot_time = frame.robot_time_ms;
+            self.last_hello = Some((frame.seq, frame.robot_time_ms));
+            self.send_v2(answer, now);
+            return;
+        }
+        if let v2::Message::Hello(hello) = &frame.message {
+            if self.last_hello == Some((frame.seq, frame.robot_time_ms)) {
+                // The same hello twice (the link repeated it): a duplicate,
+                // not a restart.
+                self.events.push_back(SessionEvent::Fleet(FleetEvent::Sequence {
+                    lost: 0,
+                    duplicates: 1,
+                    late: 0,
+                    stale: 0,
+                }));
+                return;
+            }
+            self.last_hello = Some((frame.seq, frame.robot_time_ms));
+            // Section 7.1: a hello in an established session is a robot that
+            // restarted: answer again, start its sequence afresh, and fail
+            // what it will never acknowledge.
+            let answer = v2::answer_hello(hello, frame.robot_id, &self.v2_params());
+            self.uplink_seq = v2::SeqTracker::new();
+            self.uplink_seq.observe(frame.seq);
+            self.last_robot_time = frame.robot_time_ms;
+            self.fail_pending();
             self.send_v2(answer, now);
             return;
         }
@@ -543,10 +664,7 @@ impl Session {
             }
             // A second hello on the same link is a robot that restarted
             // without the link noticing: answer it again.
-            v2::Message::Hello(hello) => {
-                let answer = v2::answer_hello(&hello, frame.robot_id, &self.v2_params());
-                self.send_v2(answer, now);
-            }
+            v2::Message::Hello(_) => {}
             // The robot is going away; the link's end will say so.
             v2::Message::Bye(_) => {}
             // Robots never send these; ignore rather than fail.

@@ -76,6 +76,7 @@ fn run(protocol: Protocol, rates: FaultRates, seed: u64, seconds: u64) -> Run {
                     fleet.apply(robot_id, evobot_proto::fleet::FleetEvent::Connected { protocol, name }, now);
                 }
                 SessionEvent::Fleet(e) => fleet.apply(robot.expect("identified first"), e, now),
+                SessionEvent::TimedOut => panic!("the link timed out at {now:?}"),
             }
         }
         down.clear();

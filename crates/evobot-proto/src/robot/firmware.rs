@@ -115,6 +115,8 @@ pub struct FirmwareCounts {
     pub commands: u64,
     /// v2 commands received again and not executed again.
     pub duplicate_commands: u64,
+    /// v2: times the server went silent for longer than its timeout.
+    pub server_timeouts: u64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -136,6 +138,10 @@ enum Link {
         seq: u32,
         downlink: v2::SeqTracker,
         server_time_echo: u32,
+        /// Robot time of the last valid frame from the server.
+        last_rx_ms: u64,
+        /// Link timeout the server offered in its `HelloAck`.
+        timeout_ms: u32,
     },
 }
 
@@ -197,6 +203,8 @@ impl VirtualFirmware {
                 seq: 0,
                 downlink: v2::SeqTracker::new(),
                 server_time_echo: 0,
+                last_rx_ms: 0,
+                timeout_ms: v2::DEFAULT_TIMEOUT_MS,
             },
         };
         let mut fw = Self {
@@ -269,14 +277,25 @@ impl VirtualFirmware {
             let due = self.last_print_ms + u64::from(self.config.period_ms) + 1;
             t = t.min(self.tick_at_or_after(due));
         }
-        if let Link::V2 {
-            accepted: false,
-            last_hello_ms,
-            ..
-        } = &self.link
-        {
-            let due = last_hello_ms.map_or(0, |h| h + u64::from(v2::HELLO_INTERVAL_MS));
-            t = t.min(self.tick_at_or_after(due));
+        match &self.link {
+            Link::V2 {
+                accepted: false,
+                last_hello_ms,
+                ..
+            } => {
+                let due = last_hello_ms.map_or(0, |h| h + u64::from(v2::HELLO_INTERVAL_MS));
+                t = t.min(self.tick_at_or_after(due));
+            }
+            Link::V2 {
+                accepted: true,
+                last_rx_ms,
+                timeout_ms,
+                ..
+            } => {
+                let due = last_rx_ms + u64::from(*timeout_ms) + 1;
+                t = t.min(self.tick_at_or_after(due));
+            }
+            Link::Legacy { .. } => {}
         }
         if t == u64::MAX {
             // Idle: the physics still runs (a stop timer, a coasting robot),
@@ -327,12 +346,37 @@ impl VirtualFirmware {
             self.input_pending = false;
             self.handle_input();
         }
+        self.lose_server_if_silent();
         self.hello_if_due();
         if self.streaming()
             && self.now_ms > self.last_print_ms + u64::from(self.config.period_ms)
         {
             self.last_print_ms = self.now_ms;
             self.send_sensor();
+        }
+    }
+
+    /// Section 10 of docs/protocol.md: a server silent for longer than its
+    /// timeout is lost; the robot stops rather than drive on old orders,
+    /// and says hello again.
+    fn lose_server_if_silent(&mut self) {
+        let now = self.now_ms;
+        if let Link::V2 {
+            accepted,
+            last_hello_ms,
+            last_rx_ms,
+            timeout_ms,
+            downlink,
+            ..
+        } = &mut self.link
+            && *accepted
+            && now > *last_rx_ms + u64::from(*timeout_ms)
+        {
+            *accepted = false;
+            *last_hello_ms = None;
+            *downlink = v2::SeqTracker::new();
+            self.bot.stop();
+            self.counts.server_timeouts += 1;
         }
     }
 
@@ -415,18 +459,25 @@ impl VirtualFirmware {
     }
 
     fn v2_frame(&mut self, frame: v2::Frame) {
+        let now = self.now_ms;
         let Link::V2 {
             accepted,
             downlink,
             server_time_echo,
+            last_rx_ms,
+            timeout_ms,
             ..
         } = &mut self.link
         else {
             return;
         };
         *server_time_echo = frame.robot_time_ms;
+        *last_rx_ms = now;
         match frame.message {
-            v2::Message::HelloAck(_) => *accepted = true,
+            v2::Message::HelloAck(ack) => {
+                *accepted = true;
+                *timeout_ms = ack.timeout_ms.max(1);
+            }
             v2::Message::Command(cmd) => {
                 let seen = matches!(downlink.observe(frame.seq), v2::SeqStatus::Duplicate);
                 if seen {
