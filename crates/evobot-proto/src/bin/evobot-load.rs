@@ -112,6 +112,13 @@ struct LoadReport {
     commands_sent: u64,
     commands_acked: u64,
     commands_unanswered: u64,
+    commands_retransmitted: u64,
+    commands_superseded: u64,
+    /// Link connections the server saw (more than `robots` means some
+    /// reconnected).
+    connections: u64,
+    /// Times a robot found the server silent past the timeout.
+    robot_server_timeouts: u64,
     rtt_p50_us: Option<u64>,
     rtt_p99_us: Option<u64>,
     /// Server CPU over the window, in cores (1.0 = one core busy).
@@ -343,6 +350,10 @@ async fn run(args: Args) -> Result<(), String> {
         commands_sent: t.commands_sent,
         commands_acked: t.commands_acked,
         commands_unanswered: t.commands_unanswered,
+        commands_retransmitted: t.commands_retransmitted,
+        commands_superseded: t.commands_superseded,
+        connections: t.connections,
+        robot_server_timeouts: reports.values().map(|r| r.firmware.server_timeouts).sum(),
         rtt_p50_us: after_window.rtt_p50_us,
         rtt_p99_us: after_window.rtt_p99_us,
         server_cpu_cores: match (cpu_before, cpu_after) {
