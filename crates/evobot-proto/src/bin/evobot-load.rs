@@ -125,6 +125,9 @@ struct LoadReport {
     server_cpu_cores: f64,
     server_rss_kib: Option<u64>,
     server_peak_rss_kib: Option<u64>,
+    /// CPU of this process (the virtual fleet and its physics) over the
+    /// window, in cores: the server shares the machine with it.
+    fleet_cpu_cores: f64,
     /// Sensor packets accepted beyond those sent: must be 0.
     excess_accepted: u64,
     /// v2: frames the server counted lost by sequence gap, against the
@@ -273,6 +276,7 @@ async fn run(args: Args) -> Result<(), String> {
     tokio::time::sleep(Duration::from_secs_f64(args.warmup)).await;
     let before = status(control_addr).await?;
     let cpu_before = cpu_ticks(pid);
+    let own_before = cpu_ticks(std::process::id());
     let t0 = Instant::now();
     let window = Duration::from_secs_f64(args.seconds);
     let mut tick = tokio::time::interval(Duration::from_millis(args.command_every_ms.max(1)));
@@ -290,6 +294,7 @@ async fn run(args: Args) -> Result<(), String> {
     }
     let measured = t0.elapsed().as_secs_f64();
     let cpu_after = cpu_ticks(pid);
+    let own_after = cpu_ticks(std::process::id());
     let rss = status_kib(pid, "VmRSS:");
     let peak = status_kib(pid, "VmHWM:");
     let after_window = status(control_addr).await?;
@@ -362,6 +367,10 @@ async fn run(args: Args) -> Result<(), String> {
         },
         server_rss_kib: rss,
         server_peak_rss_kib: peak,
+        fleet_cpu_cores: match (own_before, own_after) {
+            (Some(a), Some(b)) => (b - a) as f64 / USER_HZ / measured,
+            _ => f64::NAN,
+        },
         excess_accepted: t.sensor_packets.saturating_sub(sensor_frames),
         expected_lost,
         loss_accounted: matches!(args.protocol, Proto::V2)
