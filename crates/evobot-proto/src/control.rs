@@ -165,7 +165,18 @@ impl FleetStatus {
         }
         let mut s = format!(
             "{:>4} {:<12} {:<6} {:>4} {:>9} {:>7} {:>6} {:>5} {:>8} {:>8} {:>8} {:>7}\n",
-            "id", "name", "proto", "up", "packets", "reject", "lost", "dup", "acked", "p50 us", "p99 us", "dt ms"
+            "id",
+            "name",
+            "proto",
+            "up",
+            "packets",
+            "reject",
+            "lost",
+            "dup",
+            "acked",
+            "p50 us",
+            "p99 us",
+            "dt ms"
         );
         for r in &self.robots {
             s.push_str(&format!(

@@ -168,7 +168,11 @@ impl IntervalStats {
     fn record(&mut self, ms: u64) {
         self.count += 1;
         self.mean_ms += (ms as f64 - self.mean_ms) / self.count as f64;
-        self.min_ms = if self.count == 1 { ms } else { self.min_ms.min(ms) };
+        self.min_ms = if self.count == 1 {
+            ms
+        } else {
+            self.min_ms.min(ms)
+        };
         self.max_ms = self.max_ms.max(ms);
     }
 }
@@ -291,11 +295,7 @@ impl Fleet {
                 // backwards and the interval is unknown, never negative.
             }
             FleetEvent::Disconnected => r.connected = false,
-            FleetEvent::Sensor {
-                packet,
-                seq,
-                fresh,
-            } => {
+            FleetEvent::Sensor { packet, seq, fresh } => {
                 r.counters.sensor_packets += 1;
                 if !fresh {
                     return;
@@ -351,7 +351,11 @@ impl Fleet {
     pub fn forget_if_empty(&mut self, id: RobotId) -> bool {
         let empty = self.robots.get(&id).is_some_and(|r| {
             let c = &r.counters;
-            r.latest.is_none() && c.replies == 0 && c.heartbeats == 0 && c.commands_sent == 0 && c.connections <= 1
+            r.latest.is_none()
+                && c.replies == 0
+                && c.heartbeats == 0
+                && c.commands_sent == 0
+                && c.connections <= 1
         });
         if empty {
             self.robots.remove(&id);

@@ -22,6 +22,8 @@
 //! - `robot` (feature `net`): a virtual EvoBot that behaves like the
 //!   firmware, with fault injection on its link.
 
+#[cfg(feature = "net")]
+pub mod control;
 pub mod fleet;
 pub mod legacy;
 #[cfg(feature = "net")]
@@ -30,8 +32,6 @@ pub mod message;
 pub mod reject;
 #[cfg(feature = "net")]
 pub mod robot;
-#[cfg(feature = "net")]
-pub mod control;
 #[cfg(feature = "net")]
 pub mod server;
 pub mod session;

@@ -383,12 +383,20 @@ async fn serve_serial(
             Ok(link) => {
                 handle.shared.link_errors().remove(&spec.path);
                 let id = link_ids.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let s = Session::new(session.clone(), spec.robot_id, spec.path.clone(), handle.now());
+                let s = Session::new(
+                    session.clone(),
+                    spec.robot_id,
+                    spec.path.clone(),
+                    handle.now(),
+                );
                 run_link(link.into_stream(), handle.clone(), s, id).await;
             }
             // Not silent: the status view shows why the port is not up.
             Err(e) => {
-                handle.shared.link_errors().insert(spec.path.clone(), e.to_string());
+                handle
+                    .shared
+                    .link_errors()
+                    .insert(spec.path.clone(), e.to_string());
             }
         }
         tokio::select! {
@@ -399,7 +407,12 @@ async fn serve_serial(
 }
 
 /// Drive one link: bytes in, events to the fleet, commands out.
-async fn run_link<S: ByteStream>(mut stream: S, handle: ServerHandle, mut session: Session, link: u64) {
+async fn run_link<S: ByteStream>(
+    mut stream: S,
+    handle: ServerHandle,
+    mut session: Session,
+    link: u64,
+) {
     let shared = &handle.shared;
     let (commands, mut command_rx) = mpsc::unbounded_channel();
     let mut robot: Option<RobotId> = None;
@@ -431,7 +444,11 @@ async fn run_link<S: ByteStream>(mut stream: S, handle: ServerHandle, mut sessio
             let mut fleet = None;
             while let Some(ev) = session.poll_event() {
                 match ev {
-                    SessionEvent::Identified { robot_id, protocol, name } => {
+                    SessionEvent::Identified {
+                        robot_id,
+                        protocol,
+                        name,
+                    } => {
                         let f = fleet.get_or_insert_with(|| shared.fleet());
                         // A link first taken for legacy that turned out v2:
                         // the provisional identity goes away.
@@ -446,7 +463,9 @@ async fn run_link<S: ByteStream>(mut stream: S, handle: ServerHandle, mut sessio
                     }
                     SessionEvent::Fleet(e) => {
                         if let Some(id) = robot {
-                            fleet.get_or_insert_with(|| shared.fleet()).apply(id, e, now);
+                            fleet
+                                .get_or_insert_with(|| shared.fleet())
+                                .apply(id, e, now);
                         }
                     }
                     // Section 10: a silent v2 link is lost; closing it lets
@@ -486,7 +505,9 @@ async fn run_link<S: ByteStream>(mut stream: S, handle: ServerHandle, mut sessio
         if links.get(&id).is_some_and(|e| e.link == link) {
             links.remove(&id);
             drop(links);
-            shared.fleet().apply(id, FleetEvent::Disconnected, shared.now());
+            shared
+                .fleet()
+                .apply(id, FleetEvent::Disconnected, shared.now());
         }
     }
 }

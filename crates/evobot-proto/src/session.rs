@@ -176,7 +176,9 @@ impl AnswerKind {
 
 #[derive(Debug)]
 enum State {
-    Negotiating { buffered: Vec<u8> },
+    Negotiating {
+        buffered: Vec<u8>,
+    },
     Legacy {
         decoder: legacy::UplinkDecoder,
         /// Until the first legacy frame is accepted, the first bytes are
@@ -184,7 +186,10 @@ enum State {
         /// is still recognised by its hello.
         probe: Option<Vec<u8>>,
     },
-    V2 { decoder: v2::Decoder, robot_id: Option<RobotId> },
+    V2 {
+        decoder: v2::Decoder,
+        robot_id: Option<RobotId>,
+    },
 }
 
 /// One link's protocol state.
@@ -243,7 +248,12 @@ impl Session {
     /// A session on a new link opened at `now`. `legacy_id` is the robot's id
     /// if it turns out to speak legacy (which carries no id); `name`
     /// describes the link.
-    pub fn new(config: SessionConfig, legacy_id: RobotId, name: impl Into<String>, now: Duration) -> Self {
+    pub fn new(
+        config: SessionConfig,
+        legacy_id: RobotId,
+        name: impl Into<String>,
+        now: Duration,
+    ) -> Self {
         Self {
             config,
             state: State::Negotiating {
@@ -324,7 +334,13 @@ impl Session {
             self.feed(&buffered, now);
             self.report_rejects();
         }
-        let identified_v2 = matches!(self.state, State::V2 { robot_id: Some(_), .. });
+        let identified_v2 = matches!(
+            self.state,
+            State::V2 {
+                robot_id: Some(_),
+                ..
+            }
+        );
         if identified_v2 {
             if now.saturating_sub(self.last_heard) >= self.config.link_timeout {
                 if !self.timed_out {
@@ -356,12 +372,14 @@ impl Session {
                 true
             });
             for frame in resend {
-                self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandRetransmitted));
+                self.events
+                    .push_back(SessionEvent::Fleet(FleetEvent::CommandRetransmitted));
                 self.transmit.push_back(frame);
                 self.last_sent = now;
             }
             for _ in 0..failed {
-                self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
+                self.events
+                    .push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
             }
         } else {
             while let Some(p) = self.pending.front() {
@@ -369,14 +387,16 @@ impl Session {
                     break;
                 }
                 self.pending.pop_front();
-                self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
+                self.events
+                    .push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
             }
         }
     }
 
     fn fail_pending(&mut self) {
         for _ in self.pending.drain(..) {
-            self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
+            self.events
+                .push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
         }
     }
 
@@ -388,11 +408,14 @@ impl Session {
     /// commands to identified links.)
     pub fn send_command(&mut self, command: Command, now: Duration) -> Result<(), NotIdentified> {
         match &self.state {
-            State::Negotiating { .. } | State::V2 { robot_id: None, .. } => return Err(NotIdentified),
+            State::Negotiating { .. } | State::V2 { robot_id: None, .. } => {
+                return Err(NotIdentified);
+            }
             State::Legacy { .. } => {
                 let mut out = Vec::new();
                 if legacy::encode_command(&command, &mut out).is_err() {
-                    self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandInvalid));
+                    self.events
+                        .push_back(SessionEvent::Fleet(FleetEvent::CommandInvalid));
                     return Ok(());
                 }
                 self.transmit.push_back(out);
@@ -417,7 +440,8 @@ impl Session {
                     let before = self.pending.len();
                     self.pending.retain(|p| !p.wheels);
                     for _ in self.pending.len()..before {
-                        self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandSuperseded));
+                        self.events
+                            .push_back(SessionEvent::Fleet(FleetEvent::CommandSuperseded));
                     }
                 }
                 let seq = self.send_v2(v2::Message::Command(command), now);
@@ -433,7 +457,8 @@ impl Session {
                 });
             }
         }
-        self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandSent));
+        self.events
+            .push_back(SessionEvent::Fleet(FleetEvent::CommandSent));
         Ok(())
     }
 
@@ -532,23 +557,26 @@ impl Session {
 
     fn on_legacy(&mut self, msg: Uplink, now: Duration) {
         match msg {
-            Uplink::Sensor(packet) => self
-                .events
-                .push_back(SessionEvent::Fleet(FleetEvent::Sensor {
-                    packet,
-                    seq: None,
-                    fresh: true,
-                })),
+            Uplink::Sensor(packet) => {
+                self.events
+                    .push_back(SessionEvent::Fleet(FleetEvent::Sensor {
+                        packet,
+                        seq: None,
+                        fresh: true,
+                    }))
+            }
             Uplink::Reply(reply) => {
                 if let Some(kind) = AnswerKind::of_reply(&reply)
                     && let Some(i) = self.pending.iter().position(|p| p.answer == Some(kind))
                 {
                     let p = self.pending.remove(i).expect("index from position");
-                    self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandAcked {
-                        rtt: now.saturating_sub(p.sent_at),
-                    }));
+                    self.events
+                        .push_back(SessionEvent::Fleet(FleetEvent::CommandAcked {
+                            rtt: now.saturating_sub(p.sent_at),
+                        }));
                 }
-                self.events.push_back(SessionEvent::Fleet(FleetEvent::Reply(reply)));
+                self.events
+                    .push_back(SessionEvent::Fleet(FleetEvent::Reply(reply)));
             }
         }
     }
@@ -593,12 +621,13 @@ impl Session {
             if self.last_hello == Some((frame.seq, frame.robot_time_ms)) {
                 // The same hello twice (the link repeated it): a duplicate,
                 // not a restart.
-                self.events.push_back(SessionEvent::Fleet(FleetEvent::Sequence {
-                    lost: 0,
-                    duplicates: 1,
-                    late: 0,
-                    stale: 0,
-                }));
+                self.events
+                    .push_back(SessionEvent::Fleet(FleetEvent::Sequence {
+                        lost: 0,
+                        duplicates: 1,
+                        late: 0,
+                        stale: 0,
+                    }));
                 return;
             }
             self.last_hello = Some((frame.seq, frame.robot_time_ms));
@@ -643,23 +672,36 @@ impl Session {
         }
         self.last_robot_time = frame.robot_time_ms;
         match frame.message {
-            v2::Message::Sensor(packet) => self.events.push_back(SessionEvent::Fleet(FleetEvent::Sensor {
-                packet,
-                seq: Some(frame.seq),
-                fresh,
-            })),
-            v2::Message::Reply(reply) => self.events.push_back(SessionEvent::Fleet(FleetEvent::Reply(reply))),
-            v2::Message::Heartbeat => self.events.push_back(SessionEvent::Fleet(FleetEvent::Heartbeat)),
+            v2::Message::Sensor(packet) => {
+                self.events
+                    .push_back(SessionEvent::Fleet(FleetEvent::Sensor {
+                        packet,
+                        seq: Some(frame.seq),
+                        fresh,
+                    }))
+            }
+            v2::Message::Reply(reply) => self
+                .events
+                .push_back(SessionEvent::Fleet(FleetEvent::Reply(reply))),
+            v2::Message::Heartbeat => self
+                .events
+                .push_back(SessionEvent::Fleet(FleetEvent::Heartbeat)),
             v2::Message::CommandAck(ack) => {
-                if let Some(i) = self.pending.iter().position(|p| p.seq == Some(ack.acked_seq)) {
+                if let Some(i) = self
+                    .pending
+                    .iter()
+                    .position(|p| p.seq == Some(ack.acked_seq))
+                {
                     let p = self.pending.remove(i).expect("index from position");
-                    self.events.push_back(SessionEvent::Fleet(FleetEvent::CommandAcked {
-                        rtt: now.saturating_sub(p.sent_at),
-                    }));
+                    self.events
+                        .push_back(SessionEvent::Fleet(FleetEvent::CommandAcked {
+                            rtt: now.saturating_sub(p.sent_at),
+                        }));
                 }
                 // A one-shot reading rides on its acknowledgement.
                 if let Some(reply) = ack.reply {
-                    self.events.push_back(SessionEvent::Fleet(FleetEvent::Reply(reply)));
+                    self.events
+                        .push_back(SessionEvent::Fleet(FleetEvent::Reply(reply)));
                 }
             }
             // A second hello on the same link is a robot that restarted
@@ -720,7 +762,8 @@ impl Session {
                 delta.record(crate::reject::RejectReason::Framing, discarded);
             }
             self.reported_rejects = now;
-            self.events.push_back(SessionEvent::Fleet(FleetEvent::Rejected(delta)));
+            self.events
+                .push_back(SessionEvent::Fleet(FleetEvent::Rejected(delta)));
         }
     }
 }

@@ -71,9 +71,17 @@ fn run(protocol: Protocol, rates: FaultRates, seed: u64, seconds: u64) -> Run {
         }
         while let Some(ev) = session.poll_event() {
             match ev {
-                SessionEvent::Identified { robot_id, protocol, name } => {
+                SessionEvent::Identified {
+                    robot_id,
+                    protocol,
+                    name,
+                } => {
                     robot = Some(robot_id);
-                    fleet.apply(robot_id, evobot_proto::fleet::FleetEvent::Connected { protocol, name }, now);
+                    fleet.apply(
+                        robot_id,
+                        evobot_proto::fleet::FleetEvent::Connected { protocol, name },
+                        now,
+                    );
                 }
                 SessionEvent::Fleet(e) => fleet.apply(robot.expect("identified first"), e, now),
                 SessionEvent::TimedOut => panic!("the link timed out at {now:?}"),
@@ -97,13 +105,20 @@ fn a_clean_link_delivers_every_frame() {
         let id = if protocol == Protocol::V2 { 9 } else { 500 };
         let c = r.fleet.robot(id).unwrap().counters;
         assert_eq!(c.sensor_packets, r.firmware.sensor_frames, "{protocol:?}");
-        assert_eq!(c.lost + c.rejected.crc + c.rejected.parse + c.rejected.length, 0);
+        assert_eq!(
+            c.lost + c.rejected.crc + c.rejected.parse + c.rejected.length,
+            0
+        );
         assert_eq!(c.commands_acked, c.commands_sent, "{protocol:?} {c:?}");
     }
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(16))]
+    // Each case simulates 10 s of robot time: 16 cases by default,
+    // PROPTEST_CASES (cargo xtask proptest) overrides.
+    #![proptest_config(ProptestConfig::with_cases(
+        std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(16)
+    ))]
 
     /// v2: the frames counted lost by sequence gaps are exactly the broken
     /// ones (those before the first and after the last intact frame are

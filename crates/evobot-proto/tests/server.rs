@@ -57,7 +57,11 @@ impl Running {
 async fn wait_for(h: &ServerHandle, secs: f64, what: &str, cond: impl Fn(&ServerHandle) -> bool) {
     let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(secs);
     while !cond(h) {
-        assert!(tokio::time::Instant::now() < deadline, "timed out waiting for {what}: {:#?}", h.status());
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "timed out waiting for {what}: {:#?}",
+            h.status()
+        );
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
 }
@@ -86,7 +90,10 @@ async fn v2_and_legacy_robots_over_tcp_stream_answer_and_reconnect() {
 
     wait_for(&h, 10.0, "three robots streaming", |h| {
         let f = h.fleet();
-        f.robots().filter(|(_, r)| r.connected && r.counters.sensor_packets >= 5).count() == 3
+        f.robots()
+            .filter(|(_, r)| r.connected && r.counters.sensor_packets >= 5)
+            .count()
+            == 3
     })
     .await;
     let fleet = h.fleet();
@@ -94,7 +101,11 @@ async fn v2_and_legacy_robots_over_tcp_stream_answer_and_reconnect() {
     assert_eq!(fleet.robot(2).unwrap().name, "bot2");
     // The legacy robot has no id on the wire: it got one of the legacy TCP
     // ids (each TCP connection reserves one when accepted).
-    let legacy_ids: Vec<_> = fleet.robots().filter(|(_, r)| r.protocol == Some(Protocol::Legacy)).map(|(id, _)| id).collect();
+    let legacy_ids: Vec<_> = fleet
+        .robots()
+        .filter(|(_, r)| r.protocol == Some(Protocol::Legacy))
+        .map(|(id, _)| id)
+        .collect();
     assert_eq!(legacy_ids.len(), 1);
     assert!(legacy_ids[0] >= config().legacy_tcp_ids);
     for (_, r) in fleet.robots() {
@@ -111,14 +122,24 @@ async fn v2_and_legacy_robots_over_tcp_stream_answer_and_reconnect() {
         right_mm_s: 80,
         stop_after_ms: 0,
     };
-    match control(control_addr, &Request::Send { robot: None, command: cmd }).await {
+    match control(
+        control_addr,
+        &Request::Send {
+            robot: None,
+            command: cmd,
+        },
+    )
+    .await
+    {
         Response::Sent { robots } => assert_eq!(robots, 3),
         other => panic!("{other:?}"),
     }
     wait_for(&h, 5.0, "acks and moving wheels", |h| {
         let f = h.fleet();
         f.robots().all(|(_, r)| {
-            r.counters.commands_acked == 1 && r.latest.is_some_and(|l| l.packet.motor[0] > 0 && l.packet.encoder[0] > 0)
+            r.counters.commands_acked == 1
+                && r.latest
+                    .is_some_and(|l| l.packet.motor[0] > 0 && l.packet.encoder[0] > 0)
         })
     })
     .await;
@@ -131,7 +152,10 @@ async fn v2_and_legacy_robots_over_tcp_stream_answer_and_reconnect() {
     // Kill robot 1 mid-run: the server notices and keeps the others going.
     let report = v2a.kill().await;
     assert!(report.sensor_frames >= 5);
-    wait_for(&h, 5.0, "robot 1 disconnected", |h| !h.fleet().robot(1).unwrap().connected).await;
+    wait_for(&h, 5.0, "robot 1 disconnected", |h| {
+        !h.fleet().robot(1).unwrap().connected
+    })
+    .await;
     assert!(h.send(1, Command::Stop).is_err());
     let before = h.fleet().robot(1).unwrap().counters.sensor_packets;
 
@@ -145,7 +169,10 @@ async fn v2_and_legacy_robots_over_tcp_stream_answer_and_reconnect() {
     .await;
     h.send(1, Command::ReadIr).unwrap();
     wait_for(&h, 5.0, "the IR answer", |h| {
-        matches!(h.fleet().robot(1).unwrap().last_reply, Some(evobot_proto::message::Reply::Ir(_)))
+        matches!(
+            h.fleet().robot(1).unwrap().last_reply,
+            Some(evobot_proto::message::Reply::Ir(_))
+        )
     })
     .await;
 
@@ -158,14 +185,20 @@ async fn v2_and_legacy_robots_over_tcp_stream_answer_and_reconnect() {
         other => panic!("{other:?}"),
     }
     match control(control_addr, &Request::Latest { robot: 2 }).await {
-        Response::Latest { latest: Some(l), .. } => assert!(l.packet.time_ms > 0),
+        Response::Latest {
+            latest: Some(l), ..
+        } => assert!(l.packet.time_ms > 0),
         other => panic!("{other:?}"),
     }
 
     // A clean shutdown closes every link: the robots see the peer go.
     server.shutdown().await;
     for r in [v2a, v2b, legacy] {
-        let rep = tokio::time::timeout(Duration::from_secs(5), r.task).await.unwrap().unwrap().unwrap();
+        let rep = tokio::time::timeout(Duration::from_secs(5), r.task)
+            .await
+            .unwrap()
+            .unwrap()
+            .unwrap();
         assert!(rep.closed_by_peer);
     }
 }
@@ -192,7 +225,9 @@ async fn a_legacy_robot_on_a_pty_is_served_as_a_serial_port() {
     .unwrap();
     let h = server.handle();
     wait_for(&h, 10.0, "the serial robot streaming", |h| {
-        h.fleet().robot(42).is_some_and(|r| r.counters.sensor_packets >= 5)
+        h.fleet()
+            .robot(42)
+            .is_some_and(|r| r.counters.sensor_packets >= 5)
     })
     .await;
     let r = h.fleet().robot(42).unwrap().clone();
@@ -204,7 +239,10 @@ async fn a_legacy_robot_on_a_pty_is_served_as_a_serial_port() {
 
     h.send(42, Command::Connect).unwrap();
     wait_for(&h, 5.0, "EBOTDEMO", |h| {
-        matches!(h.fleet().robot(42).unwrap().last_reply, Some(evobot_proto::message::Reply::Connection))
+        matches!(
+            h.fleet().robot(42).unwrap().last_reply,
+            Some(evobot_proto::message::Reply::Connection)
+        )
     })
     .await;
     stop.send(true).unwrap();

@@ -23,7 +23,9 @@ use clap::{Parser, ValueEnum};
 use evobot_proto::control::{FleetStatus, Request, Response};
 use evobot_proto::fleet::Protocol;
 use evobot_proto::message::Command;
-use evobot_proto::robot::{FaultCounts, FaultRates, RobotReport, VirtualRobotConfig, run_tcp_robot};
+use evobot_proto::robot::{
+    FaultCounts, FaultRates, RobotReport, VirtualRobotConfig, run_tcp_robot,
+};
 use serde::Serialize;
 use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 use tokio::net::TcpStream;
@@ -38,7 +40,10 @@ enum Proto {
 }
 
 #[derive(Debug, Parser)]
-#[command(version, about = "Load run: N virtual EvoBots against evobot-server on loopback")]
+#[command(
+    version,
+    about = "Load run: N virtual EvoBots against evobot-server on loopback"
+)]
 struct Args {
     /// Number of virtual robots.
     #[arg(long, default_value_t = 1024)]
@@ -141,7 +146,10 @@ struct LoadReport {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    let rt = match tokio::runtime::Builder::new_multi_thread().enable_all().build() {
+    let rt = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
         Ok(rt) => rt,
         Err(e) => {
             eprintln!("evobot-load: runtime: {e}");
@@ -158,10 +166,14 @@ fn main() -> ExitCode {
 }
 
 async fn control(addr: SocketAddr, req: &Request) -> Result<Response, String> {
-    let mut s = TcpStream::connect(addr).await.map_err(|e| format!("control connect: {e}"))?;
+    let mut s = TcpStream::connect(addr)
+        .await
+        .map_err(|e| format!("control connect: {e}"))?;
     let mut line = serde_json::to_string(req).map_err(|e| e.to_string())?;
     line.push('\n');
-    s.write_all(line.as_bytes()).await.map_err(|e| e.to_string())?;
+    s.write_all(line.as_bytes())
+        .await
+        .map_err(|e| e.to_string())?;
     let mut r = BufReader::new(s);
     let mut back = String::new();
     r.read_line(&mut back).await.map_err(|e| e.to_string())?;
@@ -206,7 +218,11 @@ async fn run(args: Args) -> Result<(), String> {
         ..FaultRates::none()
     };
     rates.check().map_err(|e| e.to_string())?;
-    if !(args.seconds > 0.0 && args.warmup >= 0.0 && args.seconds.is_finite() && args.warmup.is_finite()) {
+    if !(args.seconds > 0.0
+        && args.warmup >= 0.0
+        && args.seconds.is_finite()
+        && args.warmup.is_finite())
+    {
         return Err("--seconds must be > 0 and --warmup >= 0".into());
     }
     let server_bin = match &args.server_bin {
@@ -216,7 +232,14 @@ async fn run(args: Args) -> Result<(), String> {
             .with_file_name("evobot-server"),
     };
     let mut child = tokio::process::Command::new(&server_bin)
-        .args(["--listen", "127.0.0.1:0", "--control", "127.0.0.1:0", "--status-every", "0"])
+        .args([
+            "--listen",
+            "127.0.0.1:0",
+            "--control",
+            "127.0.0.1:0",
+            "--status-every",
+            "0",
+        ])
         .stderr(Stdio::piped())
         .stdout(Stdio::null())
         .kill_on_drop(true)
@@ -231,7 +254,10 @@ async fn run(args: Args) -> Result<(), String> {
             .await
             .map_err(|e| e.to_string())?
             .ok_or("server exited before listening")?;
-        let addr = line.split_whitespace().nth(4).and_then(|a| a.parse::<SocketAddr>().ok());
+        let addr = line
+            .split_whitespace()
+            .nth(4)
+            .and_then(|a| a.parse::<SocketAddr>().ok());
         if line.contains("robots on tcp") {
             robots_addr = addr;
         } else if line.contains("control on tcp") {
@@ -259,7 +285,10 @@ async fn run(args: Args) -> Result<(), String> {
             protocol,
             period_ms: args.period_ms,
             loop_ms: args.loop_ms,
-            seed: args.seed.wrapping_mul(0x9E37_79B9).wrapping_add(u64::from(id)),
+            seed: args
+                .seed
+                .wrapping_mul(0x9E37_79B9)
+                .wrapping_add(u64::from(id)),
             faults: rates,
             ..VirtualRobotConfig::default()
         };
@@ -290,7 +319,14 @@ async fn run(args: Args) -> Result<(), String> {
             right_mm_s: -speed,
             stop_after_ms: 500,
         };
-        control(control_addr, &Request::Send { robot: None, command: cmd }).await?;
+        control(
+            control_addr,
+            &Request::Send {
+                robot: None,
+                command: cmd,
+            },
+        )
+        .await?;
     }
     let measured = t0.elapsed().as_secs_f64();
     let cpu_after = cpu_ticks(pid);
@@ -324,7 +360,11 @@ async fn run(args: Args) -> Result<(), String> {
         faults.merge(&r.faults);
     }
     let t = end.totals;
-    let intervals: Vec<f64> = end.robots.iter().filter_map(|r| r.mean_interval_ms).collect();
+    let intervals: Vec<f64> = end
+        .robots
+        .iter()
+        .filter_map(|r| r.mean_interval_ms)
+        .collect();
     // A robot whose every frame broke would count in both; none does at the
     // rates this tool is for, and saturating keeps the figure meaningful.
     let expected_lost = faults
@@ -338,7 +378,8 @@ async fn run(args: Args) -> Result<(), String> {
         measured_s: measured,
         corrupt_rate: args.corrupt,
         drop_rate: args.drop,
-        packets_per_s: (after_window.totals.sensor_packets - before.totals.sensor_packets) as f64 / measured,
+        packets_per_s: (after_window.totals.sensor_packets - before.totals.sensor_packets) as f64
+            / measured,
         mean_interval_ms: intervals.iter().sum::<f64>() / intervals.len().max(1) as f64,
         robot_frames: frames,
         robot_sensor_frames: sensor_frames,
@@ -383,4 +424,3 @@ async fn run(args: Args) -> Result<(), String> {
     }
     Ok(())
 }
-

@@ -180,7 +180,10 @@ async fn run_tcp(
         match r {
             Ok(rep) if !(again && rep.closed_by_peer) => return Ok(rep),
             Err(e) if !again => return Err(format!("robot {}: {e}", config.robot_id)),
-            Ok(_) => eprintln!("evobot-robot: robot {}: server closed the link; reconnecting", config.robot_id),
+            Ok(_) => eprintln!(
+                "evobot-robot: robot {}: server closed the link; reconnecting",
+                config.robot_id
+            ),
             Err(e) => eprintln!("evobot-robot: robot {}: {e}; reconnecting", config.robot_id),
         }
         tokio::time::sleep(Duration::from_secs(1)).await;
@@ -197,7 +200,10 @@ async fn run_pty(config: VirtualRobotConfig, stop: watch::Receiver<bool>) -> Exi
     };
     // Print the path on stdout alone, so a script can read it.
     println!("{path}");
-    eprintln!("evobot-robot: robot on {path}; start the server with --serial {path}={}", config.robot_id);
+    eprintln!(
+        "evobot-robot: robot on {path}; start the server with --serial {path}={}",
+        config.robot_id
+    );
     let link = match SerialLink::from_port(Box::new(master), "pty master") {
         Ok(l) => l,
         Err(e) => {

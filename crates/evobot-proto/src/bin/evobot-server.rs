@@ -19,7 +19,10 @@ use evobot_proto::link::serial::EVOBOT_BAUD;
 use evobot_proto::server::{SerialSpec, Server, ServerConfig};
 
 #[derive(Debug, Parser)]
-#[command(version, about = "Central server of an EvoBot fleet (legacy firmware and v2 robots)")]
+#[command(
+    version,
+    about = "Central server of an EvoBot fleet (legacy firmware and v2 robots)"
+)]
 struct Args {
     /// Where robots connect over TCP; "none" for no TCP robots.
     #[arg(long, default_value = "127.0.0.1:7070")]
@@ -45,7 +48,9 @@ fn addr(s: &str) -> Result<Option<SocketAddr>, String> {
     if s == "none" {
         return Ok(None);
     }
-    s.parse().map(Some).map_err(|e| format!("bad address {s:?}: {e}"))
+    s.parse()
+        .map(Some)
+        .map_err(|e| format!("bad address {s:?}: {e}"))
 }
 
 fn serial_specs(args: &Args) -> Result<Vec<SerialSpec>, String> {
@@ -54,7 +59,11 @@ fn serial_specs(args: &Args) -> Result<Vec<SerialSpec>, String> {
         .enumerate()
         .map(|(i, s)| {
             let (path, id) = match s.rsplit_once('=') {
-                Some((p, id)) => (p, id.parse().map_err(|e| format!("bad robot id in {s:?}: {e}"))?),
+                Some((p, id)) => (
+                    p,
+                    id.parse()
+                        .map_err(|e| format!("bad robot id in {s:?}: {e}"))?,
+                ),
                 None => (s.as_str(), i as u16 + 1),
             };
             Ok(SerialSpec {

@@ -14,6 +14,9 @@ pub use serial::{SerialError, SerialLink, open_serial, pty_pair};
 pub use tcp::connect_tcp;
 
 /// A byte stream a link task can read from and write to.
-pub trait ByteStream: tokio::io::AsyncRead + tokio::io::AsyncWrite + Unpin + Send + 'static {}
+pub trait ByteStream:
+    tokio::io::AsyncRead + tokio::io::AsyncWrite + Unpin + Send + 'static
+{
+}
 
 impl<T: tokio::io::AsyncRead + tokio::io::AsyncWrite + Unpin + Send + 'static> ByteStream for T {}

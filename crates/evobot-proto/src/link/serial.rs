@@ -60,7 +60,10 @@ impl SerialLink {
     /// Bridge an already open port, e.g. one end of a [`pty_pair`].
     ///
     /// Must be called inside a tokio runtime.
-    pub fn from_port(port: Box<dyn SerialPort>, name: impl Into<String>) -> Result<Self, SerialError> {
+    pub fn from_port(
+        port: Box<dyn SerialPort>,
+        name: impl Into<String>,
+    ) -> Result<Self, SerialError> {
         let handle = tokio::runtime::Handle::try_current().map_err(|_| SerialError::NoRuntime)?;
         let name = name.into();
         let (user, bridge) = tokio::io::duplex(PIPE_BYTES);
@@ -113,7 +116,11 @@ impl SerialLink {
                     match handle.block_on(from_stream.read(&mut buf)) {
                         Ok(0) | Err(_) => break,
                         Ok(n) => {
-                            if writer.write_all(&buf[..n]).and_then(|()| writer.flush()).is_err() {
+                            if writer
+                                .write_all(&buf[..n])
+                                .and_then(|()| writer.flush())
+                                .is_err()
+                            {
                                 break;
                             }
                         }

@@ -296,10 +296,24 @@ mod tests {
     fn bad_rates_are_typed_errors() {
         let rng = ChaCha8Rng::seed_from_u64(0);
         let bad = [
-            FaultRates { corrupt: -0.1, ..FaultRates::none() },
-            FaultRates { drop: 1.5, ..FaultRates::none() },
-            FaultRates { drop: 0.6, corrupt: 0.6, ..FaultRates::none() },
-            FaultRates { corrupt: 0.1, max_flipped_bits: 0, ..FaultRates::none() },
+            FaultRates {
+                corrupt: -0.1,
+                ..FaultRates::none()
+            },
+            FaultRates {
+                drop: 1.5,
+                ..FaultRates::none()
+            },
+            FaultRates {
+                drop: 0.6,
+                corrupt: 0.6,
+                ..FaultRates::none()
+            },
+            FaultRates {
+                corrupt: 0.1,
+                max_flipped_bits: 0,
+                ..FaultRates::none()
+            },
         ];
         for r in bad {
             assert!(FaultInjector::new(r, rng.clone()).is_err(), "{r:?}");

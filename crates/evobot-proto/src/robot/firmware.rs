@@ -348,9 +348,7 @@ impl VirtualFirmware {
         }
         self.lose_server_if_silent();
         self.hello_if_due();
-        if self.streaming()
-            && self.now_ms > self.last_print_ms + u64::from(self.config.period_ms)
-        {
+        if self.streaming() && self.now_ms > self.last_print_ms + u64::from(self.config.period_ms) {
             self.last_print_ms = self.now_ms;
             self.send_sensor();
         }
@@ -538,7 +536,8 @@ impl VirtualFirmware {
                 right_mm_s,
                 stop_after_ms,
             } => {
-                self.bot.set_wheel_speeds(left_mm_s, right_mm_s, stop_after_ms);
+                self.bot
+                    .set_wheel_speeds(left_mm_s, right_mm_s, stop_after_ms);
                 Reply::Motor {
                     left_mm_s,
                     right_mm_s,

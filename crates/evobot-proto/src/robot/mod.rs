@@ -13,5 +13,7 @@ pub mod firmware;
 pub mod runtime;
 
 pub use faults::{FaultCounts, FaultError, FaultInjector, FaultRates};
-pub use firmware::{BOOT_BANNER, FirmwareCounts, FirmwareError, VirtualFirmware, VirtualRobotConfig, packet_of};
+pub use firmware::{
+    BOOT_BANNER, FirmwareCounts, FirmwareError, VirtualFirmware, VirtualRobotConfig, packet_of,
+};
 pub use runtime::{RobotError, RobotReport, run_robot, run_tcp_robot};
