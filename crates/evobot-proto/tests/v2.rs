@@ -53,7 +53,7 @@ fn heartbeat(seq: u32) -> Frame {
     }
 }
 
-/// The worked examples of docs/protocol-v2.md, as (frame, hex).
+/// The worked examples of docs/protocol.md (section 2.6), as (frame, hex).
 fn worked_examples() -> Vec<(Frame, &'static str)> {
     vec![
         (

@@ -1,7 +1,7 @@
 //! The v2 frame: a fixed 17-byte header protected by its own CRC-16, a
 //! bincode payload, and a CRC-32C over both; plus the encoder.
 //!
-//! Layout (all integers little-endian), see `docs/protocol-v2.md`:
+//! Layout (all integers little-endian), see `docs/protocol.md`, section 2.1:
 //!
 //! | offset | size | field                                   |
 //! |-------:|-----:|-----------------------------------------|

@@ -1,6 +1,6 @@
 //! Telling a v2 robot from a legacy one, and choosing the version.
 //!
-//! The server's rule on a new link (documented in `docs/protocol-v2.md`):
+//! The server's rule on a new link (`docs/protocol.md`, section 2.7.3):
 //! a v2 robot says [`Hello`] at once and every [`HELLO_INTERVAL_MS`] until
 //! answered, while a legacy robot never sends a byte of 0x80 or above. So the
 //! server listens for at most [`HELLO_WAIT_MS`], feeding what it receives to

@@ -6,7 +6,7 @@
 //! id, a sequence number, the robot's clock and two CRCs, so commands are
 //! checked and acknowledged, packets name their robot, and loss, duplicates
 //! and corruption are counted instead of silent. The byte-level
-//! specification is `docs/protocol-v2.md`.
+//! specification is `docs/protocol.md`, section 2.
 //!
 //! - [`frame`]: the frame layout, [`Frame`], [`encode`], the CRCs.
 //! - [`message`]: the payloads, [`Message`] and its bodies.

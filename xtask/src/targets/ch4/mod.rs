@@ -1,5 +1,7 @@
 //! The ch. 4 experiments: replaying transition sequences for a secondary
-//! task learned off policy.
+//! task learned off policy (F4.4, F4.7) and for the primary task (F4.5).
 
 pub mod f4_4;
+pub mod f4_5;
 pub mod nav;
+pub mod primary;
