@@ -20,7 +20,7 @@ use std::time::Duration;
 use serde::{Deserialize, Serialize};
 
 use crate::fleet::{Counters, Fleet, Latest, Protocol, RobotId};
-use crate::message::Command;
+use crate::message::{Command, Reply};
 
 /// A request on the control port.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -59,6 +59,10 @@ pub enum Response {
         robot: RobotId,
         /// Its latest packet.
         latest: Option<Latest>,
+        /// Its latest answer other than a sensor packet (the reading a
+        /// `ReadIr`, `ReadYaw`... brought back), null before any.
+        #[serde(default)]
+        last_reply: Option<Reply>,
     },
     /// Answer to [`Request::Send`]: how many robots the command was queued
     /// for.

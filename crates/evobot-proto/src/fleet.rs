@@ -41,9 +41,10 @@ pub struct Latest {
     pub packet: SensorPacket,
     /// Server time of arrival, since the server started.
     pub received_at: Duration,
-    /// Interval since the robot's previous packet, from the robot's own
-    /// clock (`time_ms` difference); `None` for the first packet after a
-    /// (re)connection or when the robot clock went backwards (a reboot).
+    /// Interval since the robot's previous received packet, from the
+    /// robot's own clock (`time_ms` difference), measured across a
+    /// reconnection too; `None` for the robot's first packet or when its
+    /// clock went backwards (a reboot).
     pub sampling_interval_ms: Option<u64>,
     /// v2 sequence number of the packet; `None` on legacy links.
     pub seq: Option<u32>,
@@ -58,7 +59,8 @@ pub struct Latest {
 pub struct Counters {
     /// Sensor packets accepted.
     pub sensor_packets: u64,
-    /// Replies and acknowledgements accepted.
+    /// Replies accepted (legacy answer lines, and v2 acknowledgements that
+    /// carry a reply).
     pub replies: u64,
     /// Heartbeats accepted (v2).
     pub heartbeats: u64,
@@ -75,8 +77,12 @@ pub struct Counters {
     pub stale: u64,
     /// Commands sent.
     pub commands_sent: u64,
-    /// Commands acknowledged (v2 ack, or the legacy echo).
+    /// Commands acknowledged as executed (v2 ack `Ok` or `Duplicate`, or
+    /// the legacy echo).
     pub commands_acked: u64,
+    /// v2 commands the robot acknowledged as not executed
+    /// (`InvalidArgument`, `Unsupported`, `Busy`).
+    pub commands_refused: u64,
     /// Commands that expected an answer and got none in time.
     pub commands_unanswered: u64,
     /// v2 command frames sent again for want of an acknowledgement.
@@ -232,6 +238,11 @@ pub enum FleetEvent {
         /// Round-trip time from sending to the acknowledgement.
         rtt: Duration,
     },
+    /// The robot acknowledged a command as not executed, after `rtt`.
+    CommandRefused {
+        /// Round-trip time from sending to the acknowledgement.
+        rtt: Duration,
+    },
     /// A command was sent.
     CommandSent,
     /// A command that expected an answer got none in time.
@@ -326,6 +337,10 @@ impl Fleet {
                 r.counters.commands_acked += 1;
                 r.latency.record(rtt);
             }
+            FleetEvent::CommandRefused { rtt } => {
+                r.counters.commands_refused += 1;
+                r.latency.record(rtt);
+            }
             FleetEvent::CommandSent => r.counters.commands_sent += 1,
             FleetEvent::CommandUnanswered => r.counters.commands_unanswered += 1,
             FleetEvent::CommandInvalid => r.counters.commands_invalid += 1,
@@ -397,6 +412,7 @@ impl Fleet {
             t.stale += c.stale;
             t.commands_sent += c.commands_sent;
             t.commands_acked += c.commands_acked;
+            t.commands_refused += c.commands_refused;
             t.commands_unanswered += c.commands_unanswered;
             t.commands_invalid += c.commands_invalid;
             t.commands_retransmitted += c.commands_retransmitted;

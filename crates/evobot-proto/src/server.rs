@@ -219,10 +219,15 @@ impl ServerHandle {
     pub fn handle_request(&self, request: Request) -> Response {
         match request {
             Request::Status => Response::Status(self.status()),
-            Request::Latest { robot } => Response::Latest {
-                robot,
-                latest: self.latest(robot),
-            },
+            Request::Latest { robot } => {
+                let fleet = self.shared.fleet();
+                let r = fleet.robot(robot);
+                Response::Latest {
+                    robot,
+                    latest: r.and_then(|r| r.latest),
+                    last_reply: r.and_then(|r| r.last_reply.clone()),
+                }
+            }
             Request::Send {
                 robot: Some(id),
                 command,
@@ -470,7 +475,7 @@ async fn run_link<S: ByteStream>(
                     }
                     // Section 10: a silent v2 link is lost; closing it lets
                     // the robot (or its reconnect loop) start over.
-                    SessionEvent::TimedOut => open = false,
+                    SessionEvent::TimedOut | SessionEvent::Closed => open = false,
                 }
             }
         }
@@ -497,6 +502,23 @@ async fn run_link<S: ByteStream>(
         if !open {
             break;
         }
+    }
+    // Pending commands are counted, and a v2 robot is told goodbye (if the
+    // link can still carry it).
+    let now = shared.now();
+    session.close(now);
+    if let Some(id) = robot {
+        let mut fleet = shared.fleet();
+        while let Some(ev) = session.poll_event() {
+            if let SessionEvent::Fleet(e) = ev {
+                fleet.apply(id, e, now);
+            }
+        }
+    }
+    out.clear();
+    while session.poll_transmit(&mut out) {}
+    if !out.is_empty() {
+        let _ = tokio::time::timeout(Duration::from_millis(200), stream.write_all(&out)).await;
     }
     let _ = stream.flush().await;
     let _ = stream.shutdown().await;

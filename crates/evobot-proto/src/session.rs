@@ -40,6 +40,9 @@ pub struct SessionConfig {
     /// unanswered (legacy commands are never retransmitted: the firmware
     /// cannot tell a repeat from a new command).
     pub answer_timeout: Duration,
+    /// v2: a partial frame left in the decoder after this long without
+    /// bytes is expired (counted as a length reject).
+    pub partial_timeout: Duration,
     /// How often the link task calls [`Session::tick`].
     pub tick_interval: Duration,
 }
@@ -53,6 +56,7 @@ impl Default for SessionConfig {
             ack_timeout: Duration::from_millis(300),
             max_retransmits: 3,
             answer_timeout: Duration::from_secs(2),
+            partial_timeout: Duration::from_millis(200),
             tick_interval: Duration::from_millis(20),
         }
     }
@@ -75,6 +79,8 @@ pub enum SessionEvent {
     /// v2: nothing valid arrived for [`SessionConfig::link_timeout`]: the
     /// link is lost and should be closed.
     TimedOut,
+    /// v2: the robot said `Bye`; the link should be closed.
+    Closed,
 }
 
 /// A command was given to a session whose robot is not identified yet.
@@ -227,6 +233,8 @@ pub struct Session {
     timed_out: bool,
     /// Sequence number and robot time of the last hello taken.
     last_hello: Option<(u32, u32)>,
+    /// Server time bytes last arrived.
+    last_bytes: Duration,
 }
 
 /// Bytes kept to recognise the protocol: the newest ones, as a sliding
@@ -274,6 +282,7 @@ impl Session {
             last_heard: now,
             timed_out: false,
             last_hello: None,
+            last_bytes: now,
         }
     }
 
@@ -293,6 +302,9 @@ impl Session {
 
     /// Bytes arrived from the robot at `now`.
     pub fn receive(&mut self, bytes: &[u8], now: Duration) {
+        if !bytes.is_empty() {
+            self.last_bytes = now;
+        }
         if let State::Negotiating { buffered } = &mut self.state {
             let offered = buffered.len() + bytes.len();
             slide(buffered, bytes);
@@ -334,6 +346,15 @@ impl Session {
             self.feed(&buffered, now);
             self.report_rejects();
         }
+        // A frame cut off by a link hiccup would otherwise sit in the
+        // decoder until later bytes complete (and fail) it.
+        if now.saturating_sub(self.last_bytes) >= self.config.partial_timeout
+            && let State::V2 { decoder, .. } = &mut self.state
+            && decoder.buffered() > 0
+        {
+            decoder.expire_partial();
+            self.report_rejects();
+        }
         let identified_v2 = matches!(
             self.state,
             State::V2 {
@@ -353,7 +374,7 @@ impl Session {
             if now.saturating_sub(self.last_sent) >= self.config.heartbeat_interval {
                 self.send_v2(v2::Message::Heartbeat, now);
             }
-            // Section 11 of docs/protocol.md: resend unacknowledged commands
+            // Section 2.11 of docs/protocol.md: resend unacknowledged commands
             // byte for byte, then give up.
             let mut failed = 0;
             let mut resend = Vec::new();
@@ -390,6 +411,23 @@ impl Session {
                 self.events
                     .push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
             }
+        }
+    }
+
+    /// The link is ending (end of stream, write error, shutdown): commands
+    /// still waiting for an answer are counted unanswered, and a v2 robot is
+    /// told `Bye(Shutdown)` (queued; the caller sends it if it still can).
+    pub fn close(&mut self, now: Duration) {
+        self.fail_pending();
+        if matches!(
+            self.state,
+            State::V2 {
+                robot_id: Some(_),
+                ..
+            }
+        ) && !self.timed_out
+        {
+            self.send_v2(v2::Message::Bye(v2::ByeReason::Shutdown), now);
         }
     }
 
@@ -497,7 +535,8 @@ impl Session {
             protocol: Protocol::Legacy,
             name: self.name.clone(),
         });
-        // Enter machine mode; its answer is matched like any other.
+        // Enter machine mode. Its `&` answer is not tracked: a robot already
+        // in machine mode ignores `&` and gives none.
         let mut out = Vec::new();
         if legacy::encode_command(&Command::EnterMachineMode, &mut out).is_ok() {
             self.transmit.push_back(out);
@@ -593,8 +632,10 @@ impl Session {
             };
             let answer = v2::answer_hello(hello, frame.robot_id, &self.v2_params());
             if !matches!(answer, v2::Message::HelloAck(_)) {
-                // No common version: say so and stay unidentified.
-                self.send_v2(answer, now);
+                // No common version: say so, to the robot that asked, and
+                // stay unidentified.
+                self.last_robot_time = frame.robot_time_ms;
+                self.send_v2_to(frame.robot_id, answer, now);
                 return;
             }
             if let State::V2 { robot_id, .. } = &mut self.state {
@@ -631,7 +672,7 @@ impl Session {
                 return;
             }
             self.last_hello = Some((frame.seq, frame.robot_time_ms));
-            // Section 7.1: a hello in an established session is a robot that
+            // Section 2.7.1: a hello in an established session is a robot that
             // restarted: answer again, start its sequence afresh, and fail
             // what it will never acknowledge.
             let answer = v2::answer_hello(hello, frame.robot_id, &self.v2_params());
@@ -670,7 +711,9 @@ impl Session {
                 return;
             }
         }
-        self.last_robot_time = frame.robot_time_ms;
+        if fresh {
+            self.last_robot_time = frame.robot_time_ms;
+        }
         match frame.message {
             v2::Message::Sensor(packet) => {
                 self.events
@@ -693,10 +736,18 @@ impl Session {
                     .position(|p| p.seq == Some(ack.acked_seq))
                 {
                     let p = self.pending.remove(i).expect("index from position");
-                    self.events
-                        .push_back(SessionEvent::Fleet(FleetEvent::CommandAcked {
-                            rtt: now.saturating_sub(p.sent_at),
-                        }));
+                    let rtt = now.saturating_sub(p.sent_at);
+                    // `Duplicate` means executed earlier (its first ack was
+                    // lost): acknowledged. The others mean not executed.
+                    let event = match ack.status {
+                        v2::AckStatus::Ok | v2::AckStatus::Duplicate => {
+                            FleetEvent::CommandAcked { rtt }
+                        }
+                        v2::AckStatus::InvalidArgument
+                        | v2::AckStatus::Unsupported
+                        | v2::AckStatus::Busy => FleetEvent::CommandRefused { rtt },
+                    };
+                    self.events.push_back(SessionEvent::Fleet(event));
                 }
                 // A one-shot reading rides on its acknowledgement.
                 if let Some(reply) = ack.reply {
@@ -707,8 +758,12 @@ impl Session {
             // A second hello on the same link is a robot that restarted
             // without the link noticing: answer it again.
             v2::Message::Hello(_) => {}
-            // The robot is going away; the link's end will say so.
-            v2::Message::Bye(_) => {}
+            // The robot is going away: end the link now rather than wait
+            // for the timeout.
+            v2::Message::Bye(_) => {
+                self.fail_pending();
+                self.events.push_back(SessionEvent::Closed);
+            }
             // Robots never send these; ignore rather than fail.
             v2::Message::HelloAck(_) | v2::Message::Command(_) => {}
         }
@@ -721,6 +776,10 @@ impl Session {
             State::V2 { robot_id, .. } => robot_id.unwrap_or(0),
             _ => 0,
         };
+        self.send_v2_to(robot_id, message, now)
+    }
+
+    fn send_v2_to(&mut self, robot_id: RobotId, message: v2::Message, now: Duration) -> u32 {
         let seq = self.next_seq;
         self.next_seq = self.next_seq.wrapping_add(1);
         let frame = v2::Frame {

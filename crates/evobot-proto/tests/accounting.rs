@@ -84,7 +84,9 @@ fn run(protocol: Protocol, rates: FaultRates, seed: u64, seconds: u64) -> Run {
                     );
                 }
                 SessionEvent::Fleet(e) => fleet.apply(robot.expect("identified first"), e, now),
-                SessionEvent::TimedOut => panic!("the link timed out at {now:?}"),
+                SessionEvent::TimedOut | SessionEvent::Closed => {
+                    panic!("the link ended at {now:?}")
+                }
             }
         }
         down.clear();

@@ -35,7 +35,7 @@ use tokio::sync::watch;
 enum Proto {
     V2,
     Legacy,
-    /// Even ids v2, odd ids legacy.
+    /// Robots with odd ids speak v2, even ids legacy (half and half).
     Mixed,
 }
 

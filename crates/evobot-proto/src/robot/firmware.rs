@@ -354,7 +354,7 @@ impl VirtualFirmware {
         }
     }
 
-    /// Section 10 of docs/protocol.md: a server silent for longer than its
+    /// Section 2.10 of docs/protocol.md: a server silent for longer than its
     /// timeout is lost; the robot stops rather than drive on old orders,
     /// and says hello again.
     fn lose_server_if_silent(&mut self) {
@@ -469,19 +469,36 @@ impl VirtualFirmware {
         else {
             return;
         };
+        // Frames for another robot (a shared link) are not ours.
+        if frame.robot_id != self.config.robot_id {
+            return;
+        }
         *server_time_echo = frame.robot_time_ms;
         *last_rx_ms = now;
+        if !*accepted
+            && !matches!(
+                frame.message,
+                v2::Message::HelloAck(_) | v2::Message::Bye(_)
+            )
+        {
+            // Section 2.7.1: before its HelloAck a robot takes nothing else.
+            return;
+        }
         match frame.message {
             v2::Message::HelloAck(ack) => {
                 *accepted = true;
                 *timeout_ms = ack.timeout_ms.max(1);
             }
             v2::Message::Command(cmd) => {
-                let seen = matches!(downlink.observe(frame.seq), v2::SeqStatus::Duplicate);
-                if seen {
-                    self.counts.duplicate_commands += 1;
-                    self.push_ack(frame.seq, v2::AckStatus::Duplicate, None);
-                    return;
+                match downlink.observe(frame.seq) {
+                    v2::SeqStatus::Duplicate => {
+                        self.counts.duplicate_commands += 1;
+                        self.push_ack(frame.seq, v2::AckStatus::Duplicate, None);
+                        return;
+                    }
+                    // Too old to tell whether it ran: ignore (section 2.11).
+                    v2::SeqStatus::Stale => return,
+                    _ => {}
                 }
                 self.counts.commands += 1;
                 let status = if command_is_valid(&cmd) {
@@ -511,7 +528,20 @@ impl VirtualFirmware {
             v2::Message::Heartbeat => {
                 downlink.observe(frame.seq);
             }
-            v2::Message::Bye(_) => *accepted = false,
+            v2::Message::Bye(_) => {
+                // The server is gone: stop, and say hello again.
+                *accepted = false;
+                if let Link::V2 {
+                    last_hello_ms,
+                    downlink,
+                    ..
+                } = &mut self.link
+                {
+                    *last_hello_ms = None;
+                    *downlink = v2::SeqTracker::new();
+                }
+                self.bot.stop();
+            }
             _ => {}
         }
     }
