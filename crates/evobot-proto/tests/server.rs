@@ -204,50 +204,76 @@ async fn v2_and_legacy_robots_over_tcp_stream_answer_and_reconnect() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_legacy_robot_on_a_pty_is_served_as_a_serial_port() {
-    let (master, slave, path) = pty_pair().unwrap();
-    let (stop, rx) = watch::channel(false);
-    let robot_task = tokio::spawn(async move {
-        let link = SerialLink::from_port(Box::new(master), "pty master").unwrap();
-        run_robot(link.into_stream(), robot(7, Protocol::Legacy), rx).await
-    });
+async fn robots_on_ptys_are_served_as_serial_ports_legacy_and_v2() {
+    // Two pseudo-terminal pairs (real ttys): a legacy robot and a v2 robot,
+    // each on the master end; the server opens the slave ends by path.
+    let mut robots = Vec::new();
+    let mut serial = Vec::new();
+    let mut slaves = Vec::new();
+    for (id, protocol, port_id) in [(7, Protocol::Legacy, 42), (8, Protocol::V2, 43)] {
+        let (master, slave, path) = pty_pair().unwrap();
+        let (stop, rx) = watch::channel(false);
+        let task = tokio::spawn(async move {
+            let link = SerialLink::from_port(Box::new(master), "pty master").unwrap();
+            run_robot(link.into_stream(), robot(id, protocol), rx).await
+        });
+        robots.push((stop, task));
+        serial.push(SerialSpec {
+            path,
+            baud: 115_200,
+            robot_id: port_id,
+        });
+        slaves.push(slave);
+    }
+    let legacy_path = serial[0].path.clone();
     let server = Server::start(ServerConfig {
         robots_tcp: None,
         control_tcp: None,
-        serial: vec![SerialSpec {
-            path: path.clone(),
-            baud: 115_200,
-            robot_id: 42,
-        }],
+        serial,
         ..ServerConfig::default()
     })
     .await
     .unwrap();
     let h = server.handle();
-    wait_for(&h, 10.0, "the serial robot streaming", |h| {
-        h.fleet()
-            .robot(42)
-            .is_some_and(|r| r.counters.sensor_packets >= 5)
+    // The legacy robot is known by its port's id, the v2 one by its hello.
+    wait_for(&h, 10.0, "both serial robots streaming", |h| {
+        let f = h.fleet();
+        [42, 8]
+            .iter()
+            .all(|id| f.robot(*id).is_some_and(|r| r.counters.sensor_packets >= 5))
     })
     .await;
-    let r = h.fleet().robot(42).unwrap().clone();
-    assert_eq!(r.protocol, Some(Protocol::Legacy));
-    assert_eq!(r.name, path);
+    let f = h.fleet();
+    let legacy = f.robot(42).unwrap();
+    assert_eq!(legacy.protocol, Some(Protocol::Legacy));
+    assert_eq!(legacy.name, legacy_path);
     // The boot banner is not a frame: one framing reject, nothing else.
-    assert_eq!(r.counters.rejected.crc, 0);
-    assert_eq!(r.counters.rejected.framing, 1);
+    assert_eq!(legacy.counters.rejected.crc, 0);
+    assert_eq!(legacy.counters.rejected.framing, 1);
+    let v2 = f.robot(8).unwrap();
+    assert_eq!(v2.protocol, Some(Protocol::V2));
+    assert_eq!(v2.counters.rejected.total() + v2.counters.lost, 0);
+    // The port id 43 was only a fallback for a legacy robot.
+    assert!(f.robot(43).is_none());
 
     h.send(42, Command::Connect).unwrap();
-    wait_for(&h, 5.0, "EBOTDEMO", |h| {
+    h.send(8, Command::ReadYaw).unwrap();
+    wait_for(&h, 5.0, "EBOTDEMO and the yaw", |h| {
+        let f = h.fleet();
         matches!(
-            h.fleet().robot(42).unwrap().last_reply,
+            f.robot(42).unwrap().last_reply,
             Some(evobot_proto::message::Reply::Connection)
+        ) && matches!(
+            f.robot(8).unwrap().last_reply,
+            Some(evobot_proto::message::Reply::Yaw(_))
         )
     })
     .await;
-    stop.send(true).unwrap();
-    let rep = robot_task.await.unwrap().unwrap();
-    assert!(rep.sensor_frames >= 5);
+    for (stop, task) in robots {
+        stop.send(true).unwrap();
+        let rep = task.await.unwrap().unwrap();
+        assert!(rep.sensor_frames >= 5);
+    }
     server.shutdown().await;
-    drop(slave);
+    drop(slaves);
 }
