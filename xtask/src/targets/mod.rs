@@ -16,6 +16,7 @@ pub fn registry() -> Vec<Box<dyn Target>> {
         Box::new(ch4::f4_4::NAVIGATION),
         Box::new(ch4::f4_4::MOUNTAIN_CAR),
         Box::new(ch4::f4_5::PrimaryReplay),
+        Box::new(ch4::f4_8::ReplayTiming),
         Box::new(f5_2::SomGrowthBound),
     ]
 }
