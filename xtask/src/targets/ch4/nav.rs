@@ -90,26 +90,43 @@ pub struct NavOutput {
     pub secondary_hits: u64,
 }
 
-enum Strategy {
+/// A replay strategy of the ch. 4 experiments, behind one pair of calls.
+pub(super) enum Strategy {
+    /// Transition sequences (Alg. 3-5).
     Sequences(TransitionSequenceReplay<usize, ExactState>),
+    /// Uniform replay.
     Uniform(UniformReplay<usize>),
+    /// Proportional prioritized replay.
     Prioritized(PrioritizedReplay<usize>),
+    /// No replay.
     None(NoReplay),
 }
 
-struct Learner {
-    q: LinearQ,
-    strategy: Strategy,
-    updates: u64,
-}
+impl Strategy {
+    /// Uniform replay over `capacity` transitions, batches of 32.
+    pub(super) fn uniform(capacity: usize) -> Result<Self, String> {
+        Ok(Strategy::Uniform(
+            UniformReplay::new(capacity, 32).map_err(err)?,
+        ))
+    }
 
-fn err(e: impl std::fmt::Display) -> String {
-    e.to_string()
-}
+    /// Prioritized replay over `capacity` transitions with the thesis's
+    /// exponent 1.
+    pub(super) fn prioritized(capacity: usize) -> Result<Self, String> {
+        Ok(Strategy::Prioritized(
+            PrioritizedReplay::new(
+                PrioritizedParams::new(capacity)
+                    .map_err(err)?
+                    .alpha(1.0)
+                    .map_err(err)?,
+            )
+            .map_err(err)?,
+        ))
+    }
 
-impl Learner {
-    fn observe(&mut self, t: StoredTransition<usize>, td: f64) -> Result<(), String> {
-        match &mut self.strategy {
+    /// Record one transition with the TD error of its online update.
+    pub(super) fn observe(&mut self, t: StoredTransition<usize>, td: f64) -> Result<(), String> {
+        match self {
             Strategy::Sequences(r) => r.observe(t, td),
             Strategy::Uniform(r) => r.observe(t, td),
             Strategy::Prioritized(r) => r.observe(t, td),
@@ -118,14 +135,15 @@ impl Learner {
         .map_err(err)
     }
 
-    fn end_episode(
+    /// End the episode and replay into `q` under `budget`; the updates made.
+    pub(super) fn end_episode(
         &mut self,
+        q: &mut LinearQ,
         learner: &QLearning,
         budget: ReplayBudget,
         rng: &mut RlRng,
     ) -> Result<usize, String> {
-        let q = &mut self.q;
-        let report = match &mut self.strategy {
+        let report = match self {
             Strategy::Sequences(r) => r
                 .end_episode()
                 .and_then(|()| r.replay(q, learner, budget, rng)),
@@ -139,12 +157,40 @@ impl Learner {
                 .and_then(|()| Replay::<usize>::replay(r, q, learner, budget, rng)),
         }
         .map_err(err)?;
-        self.updates += report.updates as u64;
         Ok(report.updates)
     }
 }
 
-fn sequences(m: Memory) -> Result<Strategy, String> {
+struct Learner {
+    q: LinearQ,
+    strategy: Strategy,
+    updates: u64,
+}
+
+pub(super) fn err(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+impl Learner {
+    fn observe(&mut self, t: StoredTransition<usize>, td: f64) -> Result<(), String> {
+        self.strategy.observe(t, td)
+    }
+
+    fn end_episode(
+        &mut self,
+        learner: &QLearning,
+        budget: ReplayBudget,
+        rng: &mut RlRng,
+    ) -> Result<usize, String> {
+        let made = self
+            .strategy
+            .end_episode(&mut self.q, learner, budget, rng)?;
+        self.updates += made as u64;
+        Ok(made)
+    }
+}
+
+pub(super) fn sequences(m: Memory) -> Result<Strategy, String> {
     sequences_in(m, ReplayOrder::Forward)
 }
 
@@ -237,21 +283,12 @@ where
         },
         Learner {
             q: zeros.clone(),
-            strategy: Strategy::Uniform(UniformReplay::new(cfg.buffer_capacity, 32).map_err(err)?),
+            strategy: Strategy::uniform(cfg.buffer_capacity)?,
             updates: 0,
         },
         Learner {
             q: zeros.clone(),
-            // The thesis uses prioritization exponent 1.
-            strategy: Strategy::Prioritized(
-                PrioritizedReplay::new(
-                    PrioritizedParams::new(cfg.buffer_capacity)
-                        .map_err(err)?
-                        .alpha(1.0)
-                        .map_err(err)?,
-                )
-                .map_err(err)?,
-            ),
+            strategy: Strategy::prioritized(cfg.buffer_capacity)?,
             updates: 0,
         },
         Learner {

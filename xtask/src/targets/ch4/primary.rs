@@ -6,14 +6,11 @@
 //! transition-sequence agent made in that episode (equal replay budgets).
 
 use evobot_sim::nav_grid::{NavFeatures, NavGrid};
-use replay::{
-    ExactState, NoReplay, PrioritizedParams, PrioritizedReplay, Replay, ReplayBudget,
-    StoredTransition, TransitionSequenceParams, TransitionSequenceReplay, UniformReplay,
-};
+use replay::{NoReplay, ReplayBudget, StoredTransition};
 use rl_core::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::nav::DEFAULT_MEMORY;
+use super::nav::{DEFAULT_MEMORY, Strategy, err, sequences};
 
 /// The strategies of Fig. 4.5, in output order.
 pub const STRATEGIES: [&str; 4] = ["transition sequences", "uniform", "prioritized", "none"];
@@ -49,49 +46,6 @@ pub struct PrimaryOutput {
     pub steps: Vec<u64>,
 }
 
-enum Strategy {
-    Sequences(TransitionSequenceReplay<usize, ExactState>),
-    Uniform(UniformReplay<usize>),
-    Prioritized(PrioritizedReplay<usize>),
-    None(NoReplay),
-}
-
-impl Strategy {
-    fn observe(&mut self, t: StoredTransition<usize>, td: f64) -> Result<(), String> {
-        match self {
-            Strategy::Sequences(r) => r.observe(t, td),
-            Strategy::Uniform(r) => r.observe(t, td),
-            Strategy::Prioritized(r) => r.observe(t, td),
-            Strategy::None(r) => Replay::<usize>::observe(r, t, td),
-        }
-        .map_err(err)
-    }
-
-    fn end_episode(
-        &mut self,
-        q: &mut LinearQ,
-        learner: &QLearning,
-        budget: ReplayBudget,
-        rng: &mut RlRng,
-    ) -> Result<usize, String> {
-        let report = match self {
-            Strategy::Sequences(r) => r
-                .end_episode()
-                .and_then(|()| r.replay(q, learner, budget, rng)),
-            Strategy::Uniform(r) => r
-                .end_episode()
-                .and_then(|()| r.replay(q, learner, budget, rng)),
-            Strategy::Prioritized(r) => r
-                .end_episode()
-                .and_then(|()| r.replay(q, learner, budget, rng)),
-            Strategy::None(r) => Replay::<usize>::end_episode(r)
-                .and_then(|()| Replay::<usize>::replay(r, q, learner, budget, rng)),
-        }
-        .map_err(err)?;
-        Ok(report.updates)
-    }
-}
-
 /// One agent: its values, its replay, its own world and random streams.
 struct Agent {
     q: LinearQ,
@@ -102,10 +56,6 @@ struct Agent {
     replay_rng: RlRng,
     updates: u64,
     steps: u64,
-}
-
-fn err(e: impl std::fmt::Display) -> String {
-    e.to_string()
 }
 
 /// Runs one run from `seed`.
@@ -119,22 +69,10 @@ pub fn run(cfg: &PrimaryConfig, seed: Seed) -> Result<PrimaryOutput, String> {
     let learner = QLearning::new(0.3, 0.9).map_err(err)?;
     let behaviour = EpsilonGreedy::new(cfg.epsilon).map_err(err)?;
     let eval = EvalParams::new(cfg.eval_trials as usize, cfg.eval_steps as usize).map_err(err)?;
-    let ts =
-        TransitionSequenceParams::new(DEFAULT_MEMORY.m_b, DEFAULT_MEMORY.m_t, DEFAULT_MEMORY.n_v)
-            .map_err(err)?;
     let strategies = vec![
-        Strategy::Sequences(TransitionSequenceReplay::new(ts, ExactState).map_err(err)?),
-        Strategy::Uniform(UniformReplay::new(cfg.buffer_capacity, 32).map_err(err)?),
-        // The thesis uses prioritization exponent 1.
-        Strategy::Prioritized(
-            PrioritizedReplay::new(
-                PrioritizedParams::new(cfg.buffer_capacity)
-                    .map_err(err)?
-                    .alpha(1.0)
-                    .map_err(err)?,
-            )
-            .map_err(err)?,
-        ),
+        sequences(DEFAULT_MEMORY)?,
+        Strategy::uniform(cfg.buffer_capacity)?,
+        Strategy::prioritized(cfg.buffer_capacity)?,
         Strategy::None(NoReplay),
     ];
     // Common random numbers: every agent's world, policy and replay draw
