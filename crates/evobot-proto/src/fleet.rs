@@ -75,6 +75,9 @@ pub struct Counters {
     pub late: u64,
     /// Frames too old to tell whether they were seen before (v2), dropped.
     pub stale: u64,
+    /// Valid v2 frames on this robot's link that named another robot id,
+    /// dropped.
+    pub foreign: u64,
     /// Commands sent.
     pub commands_sent: u64,
     /// Commands acknowledged as executed (v2 ack `Ok` or `Duplicate`, or
@@ -233,6 +236,8 @@ pub enum FleetEvent {
     Reply(Reply),
     /// A heartbeat arrived.
     Heartbeat,
+    /// A valid frame named another robot than the link's.
+    Foreign,
     /// A command was acknowledged after `rtt`.
     CommandAcked {
         /// Round-trip time from sending to the acknowledgement.
@@ -333,6 +338,7 @@ impl Fleet {
                 r.last_reply = Some(reply);
             }
             FleetEvent::Heartbeat => r.counters.heartbeats += 1,
+            FleetEvent::Foreign => r.counters.foreign += 1,
             FleetEvent::CommandAcked { rtt } => {
                 r.counters.commands_acked += 1;
                 r.latency.record(rtt);
@@ -410,6 +416,7 @@ impl Fleet {
             t.duplicates += c.duplicates;
             t.late += c.late;
             t.stale += c.stale;
+            t.foreign += c.foreign;
             t.commands_sent += c.commands_sent;
             t.commands_acked += c.commands_acked;
             t.commands_refused += c.commands_refused;

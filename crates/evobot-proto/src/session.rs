@@ -624,6 +624,14 @@ impl Session {
         let State::V2 { robot_id, .. } = &self.state else {
             return;
         };
+        if robot_id.is_some_and(|id| id != frame.robot_id) {
+            // A frame naming another robot on this robot's link (a second
+            // robot with the same link, or a misconfigured id): counted,
+            // never mixed into this robot's data.
+            self.events
+                .push_back(SessionEvent::Fleet(FleetEvent::Foreign));
+            return;
+        }
         self.last_heard = now;
         if robot_id.is_none() {
             // Nothing counts before the hello: a robot's first frame names it.

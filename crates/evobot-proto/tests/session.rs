@@ -284,3 +284,25 @@ fn a_frame_cut_short_is_expired_after_silence_and_counted() {
     s.receive(&frame(2, 300, Message::Heartbeat), ms(300));
     assert!(events(&mut s).contains(&SessionEvent::Fleet(FleetEvent::Heartbeat)));
 }
+
+#[test]
+fn frames_naming_another_robot_are_counted_and_dropped() {
+    let mut s = identified();
+    let other = Frame {
+        robot_id: ID + 1,
+        seq: 1,
+        robot_time_ms: 20,
+        message: Message::Heartbeat,
+    }
+    .to_bytes()
+    .unwrap();
+    s.receive(&other, ms(20));
+    let evs = events(&mut s);
+    assert_eq!(count(&evs, |e| matches!(e, FleetEvent::Foreign)), 1);
+    assert_eq!(count(&evs, |e| matches!(e, FleetEvent::Heartbeat)), 0);
+    // The link's own robot is unaffected: its next frame is in order.
+    s.receive(&frame(1, 30, Message::Heartbeat), ms(30));
+    let evs = events(&mut s);
+    assert_eq!(count(&evs, |e| matches!(e, FleetEvent::Heartbeat)), 1);
+    assert_eq!(count(&evs, |e| matches!(e, FleetEvent::Sequence { .. })), 0);
+}
