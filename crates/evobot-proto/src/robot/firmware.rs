@@ -470,7 +470,9 @@ impl VirtualFirmware {
             return;
         };
         // Frames for another robot (a shared link) are not ours.
-        if frame.robot_id != self.config.robot_id {
+        if frame.robot_id != self.config.robot_id
+            && !matches!(frame.message, v2::Message::HelloAck(_))
+        {
             return;
         }
         *server_time_echo = frame.robot_time_ms;
@@ -488,6 +490,8 @@ impl VirtualFirmware {
             v2::Message::HelloAck(ack) => {
                 *accepted = true;
                 *timeout_ms = ack.timeout_ms.max(1);
+                // Section 2.7.1: the robot uses the id the server confirms.
+                self.config.robot_id = ack.robot_id;
             }
             v2::Message::Command(cmd) => {
                 match downlink.observe(frame.seq) {
