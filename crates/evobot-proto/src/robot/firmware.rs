@@ -173,6 +173,10 @@ pub struct VirtualFirmware {
     next_loop_ms: u64,
     last_print_ms: u64,
     input_pending: bool,
+    /// Legacy: the mode the robot will be in once its pending input is
+    /// acted on (for the shell's echo).
+    input_mode: LegacyMode,
+    pending_echo: Vec<u8>,
     out: VecDeque<Vec<u8>>,
     counts: FirmwareCounts,
 }
@@ -215,6 +219,8 @@ impl VirtualFirmware {
             next_loop_ms: 0,
             last_print_ms: 0,
             input_pending: false,
+            input_mode: LegacyMode::Shell,
+            pending_echo: Vec::new(),
             out: VecDeque::new(),
             counts: FirmwareCounts::default(),
             config,
@@ -259,10 +265,32 @@ impl VirtualFirmware {
             return;
         }
         match &mut self.link {
-            Link::Legacy { decoder, .. } => decoder.feed(bytes),
+            Link::Legacy { decoder, .. } => {
+                decoder.feed(bytes);
+                self.echo_shell_input(bytes);
+            }
             Link::V2 { decoder, .. } => decoder.feed(bytes),
         }
         self.input_pending = true;
+    }
+
+    /// The boot shell (tinysh) echoes what it is typed; `&` is not echoed
+    /// (it enters machine mode), and machine mode echoes nothing until `$`
+    /// leaves it (`bt_shell_run`). Tracks the mode the input will leave the
+    /// robot in, since it is acted on at the next loop tick.
+    fn echo_shell_input(&mut self, bytes: &[u8]) {
+        let mut echo = Vec::new();
+        for &b in bytes {
+            match (self.input_mode, b) {
+                (LegacyMode::Shell, b'&') => self.input_mode = LegacyMode::Machine,
+                (LegacyMode::Shell, b) => echo.push(b),
+                (LegacyMode::Machine, b'$') => self.input_mode = LegacyMode::Shell,
+                (LegacyMode::Machine, _) => {}
+            }
+        }
+        // Sent at the next loop tick, after what the commands before it
+        // answer, as the firmware handles its input in order.
+        self.pending_echo.extend_from_slice(&echo);
     }
 
     /// The next time something happens: a loop tick with input to act on, a
@@ -345,6 +373,10 @@ impl VirtualFirmware {
         if self.input_pending {
             self.input_pending = false;
             self.handle_input();
+            if !self.pending_echo.is_empty() {
+                let echo = std::mem::take(&mut self.pending_echo);
+                self.push_raw(echo);
+            }
         }
         self.lose_server_if_silent();
         self.hello_if_due();
