@@ -247,9 +247,14 @@ async fn robots_on_ptys_are_served_as_serial_ports_legacy_and_v2() {
     let legacy = f.robot(42).unwrap();
     assert_eq!(legacy.protocol, Some(Protocol::Legacy));
     assert_eq!(legacy.name, legacy_path);
-    // The boot banner is not a frame: one framing reject, nothing else.
+    // The boot output is not framed: its two lines are framing rejects,
+    // every byte of it accounted for, and nothing else is rejected.
     assert_eq!(legacy.counters.rejected.crc, 0);
-    assert_eq!(legacy.counters.rejected.framing, 1);
+    assert_eq!(legacy.counters.rejected.framing, 2);
+    assert_eq!(
+        legacy.counters.rejected.bytes_discarded,
+        evobot_proto::robot::BOOT_BANNER.len() as u64
+    );
     let v2 = f.robot(8).unwrap();
     assert_eq!(v2.protocol, Some(Protocol::V2));
     assert_eq!(v2.counters.rejected.total() + v2.counters.lost, 0);

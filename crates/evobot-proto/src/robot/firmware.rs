@@ -5,7 +5,7 @@
 //! `ros_shell_connection`, `print_all`) around the physical model of
 //! [`evobot_sim::evobot::VirtualEvoBot`]:
 //!
-//! - legacy: a boot shell that prints `BT shell initialized\r\n` and echoes
+//! - legacy: a boot shell that prints the firmware's boot output and echoes
 //!   what it is sent; `&` enters machine mode (answered `&\n\r` with a CRC);
 //!   in machine mode the main loop runs every `loop_ms` (the firmware's
 //!   `Thread::wait(20)`), executes commands, and prints a sensor packet once
@@ -39,8 +39,10 @@ use crate::legacy;
 use crate::message::{Command, Reply, SensorPacket, Uplink};
 use crate::v2;
 
-/// What the firmware prints when its shell starts (`bt_shell`).
-pub const BOOT_BANNER: &[u8] = b"BT shell initialized\r\n";
+/// What the firmware prints when its shell starts, unframed: tinysh's
+/// prompt after the `\r` and `\n` that `bt_shell_init` feeds it, then the
+/// banner of `bt_shell`.
+pub const BOOT_BANNER: &[u8] = b"\r$ \n$ BT shell initialized\r\n";
 
 /// A virtual robot's settings.
 #[derive(Debug, Clone, PartialEq)]
