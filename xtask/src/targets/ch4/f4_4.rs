@@ -229,6 +229,8 @@ impl Target for ReplayTarget {
         let steps: u64 = outs.iter().map(|o| o.steps).sum();
         let hits: u64 = outs.iter().map(|o| o.secondary_hits).sum();
         let rho = hits as f64 / steps.max(1) as f64;
+        let hit_episodes: u64 = outs.iter().map(|o| o.secondary_episodes).sum();
+        let episodes_run = outs.len() as u64 * u64::from(cfg.episodes);
         let updates: Vec<f64> = (0..n)
             .map(|i| outs.iter().map(|o| o.updates[i] as f64).sum::<f64>() / outs.len() as f64)
             .collect();
@@ -258,8 +260,18 @@ impl Target for ReplayTarget {
             ]);
         }
         comparison.push(vec![
-            "difficulty ratio rho (share of behaviour steps that reach T)".into(),
+            "difficulty ratio rho, per episode (share of behaviour episodes that reach T; the thesis's reading)".into(),
             th.rho.to_string(),
+            if hit_episodes == 0 && hits > 0 {
+                "not recorded in these cells".into()
+            } else {
+                sig(hit_episodes as f64 / episodes_run.max(1) as f64, 3)
+            },
+            format!("{episodes_run} episodes"),
+        ]);
+        comparison.push(vec![
+            "share of behaviour steps that reach T".into(),
+            "not in the thesis".into(),
             sig(rho, 3),
             format!("{steps} steps"),
         ]);
@@ -380,8 +392,9 @@ impl Target for ReplayTarget {
              libraries in full (Alg. 5) and uniform and prioritized replay (exponent 1, buffers of {}) get exactly \
              as many updates; the other memory settings replay in full, and one more learner replays the \
              default libraries last transition first (not the thesis's order). Episodes end at B or after {} steps. \
-             rho is the share of behaviour steps that reach T; where ours differs from the thesis's, secondary \
-             rewards are correspondingly rarer or more frequent than in the thesis.",
+             rho is the share of behaviour episodes that reach T (the thesis's \"executed behavior policies\"); \
+             the share of steps is shown too. Where ours differs from the thesis's, secondary rewards are \
+             correspondingly rarer or more frequent than in the thesis.",
             match self.world {
                 World::Navigation => "navigation world",
                 World::MountainCar => "mountain car variant",

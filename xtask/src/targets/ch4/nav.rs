@@ -88,6 +88,11 @@ pub struct NavOutput {
     pub steps: u64,
     /// Behaviour steps that reached the secondary goal T.
     pub secondary_hits: u64,
+    /// Behaviour episodes that reached T at least once: the thesis's
+    /// difficulty ratio counts "executed behavior policies", i.e. episodes.
+    /// Absent (0) in cells computed before it was recorded.
+    #[serde(default)]
+    pub secondary_episodes: u64,
 }
 
 /// A replay strategy of the ch. 4 experiments, behind one pair of calls.
@@ -318,11 +323,13 @@ where
         updates: Vec::new(),
         steps: 0,
         secondary_hits: 0,
+        secondary_episodes: 0,
     };
     let mut qv = vec![0.0; actions];
     for episode in 0..cfg.episodes {
         let mut s = rl_core::eval::non_goal_start(&mut world, primary, 10_000, &mut env_rng)
             .map_err(err)?;
+        let mut hit_this_episode = false;
         loop {
             let x = features.features(&s).map_err(err)?;
             q_primary.q_values_into(&x, &mut qv).map_err(err)?;
@@ -359,6 +366,7 @@ where
             let r2 = secondary.reward(&tr);
             let reached_t = secondary.is_goal(&step.state);
             out.secondary_hits += u64::from(reached_t);
+            hit_this_episode |= reached_t;
             out.steps += 1;
             let s_status = if reached_t {
                 EpisodeStatus::Terminated
@@ -393,6 +401,7 @@ where
                 break;
             }
         }
+        out.secondary_episodes += u64::from(hit_this_episode);
         // Equal budgets: the default transition-sequence learner replays its
         // libraries in full (Alg. 5); uniform and prioritized replay get the
         // same number of updates; the extra TS settings replay in full.
