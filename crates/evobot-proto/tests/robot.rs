@@ -159,6 +159,14 @@ fn legacy_s_only_zeroes_the_outputs_until_the_next_speed_loop_tick() {
     );
 }
 
+fn wheels(v: i32) -> Command {
+    Command::SetWheelSpeeds {
+        left_mm_s: v,
+        right_mm_s: v,
+        stop_after_ms: 0,
+    }
+}
+
 fn v2_robot() -> VirtualFirmware {
     VirtualFirmware::new(VirtualRobotConfig {
         protocol: Protocol::V2,
@@ -199,17 +207,7 @@ fn a_v2_robot_says_hello_until_acked_and_stops_when_the_server_goes_silent() {
             .all(|f| matches!(f.message, Message::Hello(_)))
     );
     // A command before the HelloAck is not taken.
-    fw.receive(
-        &to_robot(
-            0,
-            Message::Command(Command::SetWheelSpeeds {
-                left_mm_s: 80,
-                right_mm_s: 80,
-                stop_after_ms: 0,
-            }),
-        ),
-        ms(1210),
-    );
+    fw.receive(&to_robot(0, Message::Command(wheels(80))), ms(1210));
     fw.advance_to(ms(1240));
     assert!(v2_frames(&drain(&mut fw)).is_empty());
     let ack = HelloAck {
@@ -219,17 +217,7 @@ fn a_v2_robot_says_hello_until_acked_and_stops_when_the_server_goes_silent() {
         timeout_ms: 2000,
     };
     fw.receive(&to_robot(1, Message::HelloAck(ack)), ms(1250));
-    fw.receive(
-        &to_robot(
-            2,
-            Message::Command(Command::SetWheelSpeeds {
-                left_mm_s: 80,
-                right_mm_s: 80,
-                stop_after_ms: 0,
-            }),
-        ),
-        ms(1260),
-    );
+    fw.receive(&to_robot(2, Message::Command(wheels(80))), ms(1260));
     fw.advance_to(ms(2000));
     let frames = v2_frames(&drain(&mut fw));
     assert!(frames.iter().any(|f| matches!(
@@ -243,17 +231,7 @@ fn a_v2_robot_says_hello_until_acked_and_stops_when_the_server_goes_silent() {
     );
     assert!(fw.robot().motor_outputs()[0] > 0);
     // The same command again (its ack was lost): not executed twice.
-    fw.receive(
-        &to_robot(
-            2,
-            Message::Command(Command::SetWheelSpeeds {
-                left_mm_s: 80,
-                right_mm_s: 80,
-                stop_after_ms: 0,
-            }),
-        ),
-        ms(2001),
-    );
+    fw.receive(&to_robot(2, Message::Command(wheels(80))), ms(2001));
     fw.advance_to(ms(2040));
     assert!(v2_frames(&drain(&mut fw)).iter().any(|f| matches!(
         &f.message,

@@ -20,7 +20,7 @@ use rl_core::prelude::*;
 use rl_core::seed::Seed;
 use serde::{Deserialize, Serialize};
 
-use super::nav::DEFAULT_MEMORY;
+use super::nav::{Acted, DEFAULT_MEMORY, act, err, goal_status};
 use crate::Error;
 use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
 use crate::reproduce::format::sig;
@@ -64,10 +64,6 @@ pub struct Timing {
     pub steps: f64,
 }
 
-fn err(e: impl std::fmt::Display) -> String {
-    e.to_string()
-}
-
 fn run(c: &Cell, seed: Seed) -> Result<Timing, String> {
     let env = NavGrid::thesis();
     let layout = env.layout().clone();
@@ -95,11 +91,16 @@ fn run(c: &Cell, seed: Seed) -> Result<Timing, String> {
         let mut s = rl_core::eval::non_goal_start(&mut world, &primary, 10_000, &mut env_rng)
             .map_err(err)?;
         loop {
-            let x = features.features(&s).map_err(err)?;
-            q_b.q_values_into(&x, &mut qv).map_err(err)?;
-            let a = behaviour.select(&qv, &mut policy_rng).map_err(err)?;
-            let step = world.step(a, &mut env_rng).map_err(err)?;
-            let x2 = features.features(&step.state).map_err(err)?;
+            let Acted { x, a, step, x2 } = act(
+                &mut world,
+                &features,
+                &q_b,
+                &behaviour,
+                &mut qv,
+                &s,
+                &mut policy_rng,
+                &mut env_rng,
+            )?;
             let tr = Transition {
                 state: &s,
                 action: a,
@@ -107,11 +108,7 @@ fn run(c: &Cell, seed: Seed) -> Result<Timing, String> {
                 events: step.events,
             };
             let at_b = primary.is_goal(&step.state);
-            let b_status = if at_b {
-                EpisodeStatus::Terminated
-            } else {
-                step.status
-            };
+            let b_status = goal_status(at_b, step.status);
             let exp_b = Experience {
                 x: &x,
                 action: a,

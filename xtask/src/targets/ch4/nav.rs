@@ -208,6 +208,49 @@ fn sequences_in(m: Memory, order: ReplayOrder) -> Result<Strategy, String> {
     ))
 }
 
+/// One eps-greedy behaviour step of the ch. 4 experiments: the features of
+/// `s`, the action chosen on `q`, the world's step, and the features of the
+/// next state.
+pub(super) struct Acted<S> {
+    /// Features of the state acted in.
+    pub x: ActiveFeatures,
+    /// The action.
+    pub a: usize,
+    /// What the world did.
+    pub step: Step<S>,
+    /// Features of the next state.
+    pub x2: ActiveFeatures,
+}
+
+/// Act eps-greedily on `q` from `s` (`qv` is a reusable buffer of Q-values).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn act<E: Environment, F: FeatureMap<E::State>>(
+    world: &mut E,
+    features: &F,
+    q: &LinearQ,
+    behaviour: &EpsilonGreedy,
+    qv: &mut [f64],
+    s: &E::State,
+    policy_rng: &mut RlRng,
+    env_rng: &mut RlRng,
+) -> Result<Acted<E::State>, String> {
+    let x = features.features(s).map_err(err)?;
+    q.q_values_into(&x, qv).map_err(err)?;
+    let a = behaviour.select(qv, policy_rng).map_err(err)?;
+    let step = world.step(a, env_rng).map_err(err)?;
+    let x2 = features.features(&step.state).map_err(err)?;
+    Ok(Acted { x, a, step, x2 })
+}
+
+/// The status a task sees: terminal at its own goal, else the world's.
+pub(super) fn goal_status(reached: bool, world: EpisodeStatus) -> EpisodeStatus {
+    if reached {
+        EpisodeStatus::Terminated
+    } else {
+        world
+    }
+}
+
 /// Which ch. 4 world a run uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum World {
@@ -331,11 +374,16 @@ where
             .map_err(err)?;
         let mut hit_this_episode = false;
         loop {
-            let x = features.features(&s).map_err(err)?;
-            q_primary.q_values_into(&x, &mut qv).map_err(err)?;
-            let a = behaviour.select(&qv, &mut policy_rng).map_err(err)?;
-            let step = world.step(a, &mut env_rng).map_err(err)?;
-            let x2 = features.features(&step.state).map_err(err)?;
+            let Acted { x, a, step, x2 } = act(
+                &mut world,
+                features,
+                &q_primary,
+                &behaviour,
+                &mut qv,
+                &s,
+                &mut policy_rng,
+                &mut env_rng,
+            )?;
             let tr = Transition {
                 state: &s,
                 action: a,
@@ -343,11 +391,7 @@ where
                 events: step.events,
             };
             let reached_b = primary.is_goal(&step.state);
-            let p_status = if reached_b {
-                EpisodeStatus::Terminated
-            } else {
-                step.status
-            };
+            let p_status = goal_status(reached_b, step.status);
             learner
                 .update_weighted(
                     &mut q_primary,

@@ -10,7 +10,7 @@ use replay::{NoReplay, ReplayBudget, StoredTransition};
 use rl_core::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::nav::{DEFAULT_MEMORY, Strategy, err, sequences};
+use super::nav::{Acted, DEFAULT_MEMORY, Strategy, act, err, goal_status, sequences};
 
 /// The strategies of Fig. 4.5, in output order.
 pub const STRATEGIES: [&str; 4] = ["transition sequences", "uniform", "prioritized", "none"];
@@ -109,23 +109,23 @@ pub fn run(cfg: &PrimaryConfig, seed: Seed) -> Result<PrimaryOutput, String> {
             )
             .map_err(err)?;
             loop {
-                let x = features.features(&s).map_err(err)?;
-                agent.q.q_values_into(&x, &mut qv).map_err(err)?;
-                let a = behaviour.select(&qv, &mut agent.policy_rng).map_err(err)?;
-                let step = agent.world.step(a, &mut agent.env_rng).map_err(err)?;
-                let x2 = features.features(&step.state).map_err(err)?;
+                let Acted { x, a, step, x2 } = act(
+                    &mut agent.world,
+                    &features,
+                    &agent.q,
+                    &behaviour,
+                    &mut qv,
+                    &s,
+                    &mut agent.policy_rng,
+                    &mut agent.env_rng,
+                )?;
                 let tr = Transition {
                     state: &s,
                     action: a,
                     next_state: &step.state,
                     events: step.events,
                 };
-                let reached = primary.is_goal(&step.state);
-                let status = if reached {
-                    EpisodeStatus::Terminated
-                } else {
-                    step.status
-                };
+                let status = goal_status(primary.is_goal(&step.state), step.status);
                 let r = primary.reward(&tr);
                 let exp = Experience {
                     x: &x,
