@@ -13,7 +13,7 @@
 //!   clusters of 4 and of 64 features.
 
 use cluster::adaptive::{AdaptiveClustering, ClusterParams};
-use cluster::discovery::{AuxiliaryTaskDiscovery, DiscoveryParams, GoalRule, Sensed};
+use cluster::discovery::{AuxiliaryTaskDiscovery, DiscoveryParams, GoalRule, Sensed, SensedStep};
 use cluster::pattern::{FeaturePattern, Want};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rand::RngExt;
@@ -104,15 +104,15 @@ fn alg2(c: &mut Criterion) {
         for (p, fe) in patterns(k, FE).iter().enumerate() {
             let i = p % STREAM;
             sensed = agent
-                .observe(
-                    &sensed,
-                    &s.x[i],
-                    s.a[i],
-                    fe,
-                    &s.x[i + 1],
-                    Events::NONE,
-                    EpisodeStatus::Running,
-                )
+                .observe(&SensedStep {
+                    state: &sensed,
+                    x: &s.x[i],
+                    action: s.a[i],
+                    next_fe: fe,
+                    x_next: &s.x[i + 1],
+                    events: Events::NONE,
+                    status: EpisodeStatus::Running,
+                })
                 .unwrap()
                 .next;
         }
@@ -128,15 +128,15 @@ fn alg2(c: &mut Criterion) {
             b.iter(|| {
                 let i = t % STREAM;
                 sensed = agent
-                    .observe(
-                        &sensed,
-                        &s.x[i],
-                        s.a[i],
-                        &s.fe[i + 1],
-                        &s.x[i + 1],
-                        Events::NONE,
-                        EpisodeStatus::Running,
-                    )
+                    .observe(&SensedStep {
+                        state: &sensed,
+                        x: &s.x[i],
+                        action: s.a[i],
+                        next_fe: &s.fe[i + 1],
+                        x_next: &s.x[i + 1],
+                        events: Events::NONE,
+                        status: EpisodeStatus::Running,
+                    })
                     .unwrap()
                     .next;
                 t += 1;

@@ -118,6 +118,28 @@ pub struct DiscoveryParams {
     pub max_auxiliary: Option<usize>,
 }
 
+/// One behaviour step as Algorithm 2 sees it: the state the tasks saw,
+/// its features, the action, the next environment-feature vector (which
+/// Algorithm 1 clusters) and features, the step's events and the
+/// environment's status.
+#[derive(Debug, Clone, Copy)]
+pub struct SensedStep<'a> {
+    /// The state the action was taken in, as the previous step returned it.
+    pub state: &'a Sensed,
+    /// Active features of `state`.
+    pub x: &'a ActiveFeatures,
+    /// The action taken.
+    pub action: usize,
+    /// The environment features of the next state.
+    pub next_fe: &'a [f64],
+    /// Active features of the next state.
+    pub x_next: &'a ActiveFeatures,
+    /// What happened during the step (a bump).
+    pub events: Events,
+    /// The environment's status after the step.
+    pub status: EpisodeStatus,
+}
+
 /// The result of one step of Algorithm 2.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DiscoveryStep {
@@ -136,7 +158,7 @@ pub struct DiscoveryStep {
 ///
 /// ```
 /// use cluster::adaptive::ClusterParams;
-/// use cluster::discovery::{AuxiliaryTaskDiscovery, DiscoveryParams, GoalRule};
+/// use cluster::discovery::{AuxiliaryTaskDiscovery, DiscoveryParams, GoalRule, SensedStep};
 /// use cluster::pattern::{FeaturePattern, Want};
 /// use rl_core::prelude::*;
 ///
@@ -155,7 +177,10 @@ pub struct DiscoveryStep {
 /// let x = ActiveFeatures::from_indices(dim, [0])?;
 /// let x2 = ActiveFeatures::from_indices(dim, [1])?;
 /// let s = agent.start_episode(&start)?;
-/// let step = agent.observe(&s, &x, 1, &[1.0, 0.0], &x2, Events::NONE, EpisodeStatus::Running)?;
+/// let step = agent.observe(&SensedStep {
+///     state: &s, x: &x, action: 1, next_fe: &[1.0, 0.0], x_next: &x2,
+///     events: Events::NONE, status: EpisodeStatus::Running,
+/// })?;
 /// assert!(step.assignment.seeded);        // a new kind of place...
 /// assert_eq!(agent.horde().len(), 3);     // ...primary + 2 auxiliary tasks
 /// # Ok::<(), cluster::ClusterError>(())
@@ -257,28 +282,23 @@ impl AuxiliaryTaskDiscovery {
     /// the behaviour episode ends: the primary task treats `s'` as terminal
     /// and every other task sees `Truncated` (it bootstraps, as `s'` is not
     /// terminal for it, and its traces are cleared before the restart).
-    #[allow(clippy::too_many_arguments)]
-    pub fn observe(
-        &mut self,
-        state: &Sensed,
-        x: &ActiveFeatures,
-        action: usize,
-        next_fe: &[f64],
-        x_next: &ActiveFeatures,
-        events: Events,
-        status: EpisodeStatus,
-    ) -> Result<DiscoveryStep> {
+    pub fn observe(&mut self, step: &SensedStep<'_>) -> Result<DiscoveryStep> {
+        let SensedStep {
+            state,
+            x,
+            action,
+            next_fe,
+            x_next,
+            events,
+            status,
+        } = *step;
         let (assignment, new_task) = self.sense(next_fe)?;
         let next = Sensed {
             fe: next_fe.to_vec(),
             cluster: assignment.cluster,
         };
         let primary_reached = self.horde.demons()[0].task.is_goal(&next);
-        let behaviour = if primary_reached && status == EpisodeStatus::Running {
-            EpisodeStatus::Truncated
-        } else {
-            status
-        };
+        let behaviour = rl_core::task::behaviour_status(primary_reached, status);
         self.horde.observe(&BehaviourStep {
             state,
             x,

@@ -18,6 +18,8 @@ pub mod error;
 pub mod pattern;
 
 pub use adaptive::{AdaptiveClustering, Assignment, Cluster, ClusterParams};
-pub use discovery::{AuxiliaryTaskDiscovery, DiscoveredTask, DiscoveryParams, GoalRule, Sensed};
+pub use discovery::{
+    AuxiliaryTaskDiscovery, DiscoveredTask, DiscoveryParams, GoalRule, Sensed, SensedStep,
+};
 pub use error::{ClusterError, Result};
 pub use pattern::{FeaturePattern, Want};

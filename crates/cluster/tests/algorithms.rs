@@ -1,7 +1,7 @@
 //! Deterministic tests of Algorithms 1 and 2.
 
 use cluster::adaptive::{AdaptiveClustering, ClusterParams};
-use cluster::discovery::{AuxiliaryTaskDiscovery, DiscoveryParams, GoalRule};
+use cluster::discovery::{AuxiliaryTaskDiscovery, DiscoveryParams, GoalRule, SensedStep};
 use cluster::pattern::{FeaturePattern, Want};
 use rand::RngExt;
 use rand_distr_free::gaussian;
@@ -120,15 +120,15 @@ fn discovered_tasks_are_learned_off_policy_from_the_primary_behaviour() {
             let step = env.step(a, &mut rng).unwrap();
             let x2 = features.features(&step.state).unwrap();
             let out = agent
-                .observe(
-                    &sensed,
-                    &x,
-                    a,
-                    &fe_of(step.state),
-                    &x2,
-                    step.events,
-                    step.status,
-                )
+                .observe(&SensedStep {
+                    state: &sensed,
+                    x: &x,
+                    action: a,
+                    next_fe: &fe_of(step.state),
+                    x_next: &x2,
+                    events: step.events,
+                    status: step.status,
+                })
                 .unwrap();
             sensed = out.next;
             s = step.state;
@@ -181,15 +181,15 @@ fn the_cap_keeps_the_tasks_with_lowest_mean_td_error() {
             features.features(&s2).unwrap(),
         );
         sensed = agent
-            .observe(
-                &sensed,
-                &x,
-                a,
-                &fe_of(s2),
-                &x2,
-                Events::NONE,
-                EpisodeStatus::Running,
-            )
+            .observe(&SensedStep {
+                state: &sensed,
+                x: &x,
+                action: a,
+                next_fe: &fe_of(s2),
+                x_next: &x2,
+                events: Events::NONE,
+                status: EpisodeStatus::Running,
+            })
             .unwrap()
             .next;
     }

@@ -1,11 +1,14 @@
 //! The mountain cars: the classic one against episodes recorded from
 //! Gymnasium (`fixtures/mountain_car_v0.json`, written by
-//! `fixtures/record_gymnasium.py`), and the ch. 4 variant.
+//! `fixtures/record_gymnasium.py`; episode 3 reaches the goal on the last
+//! step of the 200-step limit, where Gymnasium reports terminated and
+//! truncated both), and the ch. 4 variant.
 
 use evobot_sim::mountain_car::{
     ACTIONS, CarGoal, CarState, GYM_REWARDS, MountainCar, MountainCarVariant,
     MountainCarVariantParams, NO_PUSH, PUSH_LEFT, PUSH_RIGHT, VARIANT_REWARDS, height, slope,
 };
+use rl_core::gym::SingleTask;
 use rl_core::prelude::*;
 use serde::Deserialize;
 
@@ -53,6 +56,16 @@ fn obs_bits(car: &MountainCar) -> [u32; 2] {
     car.observation().map(f32::to_bits)
 }
 
+/// The status whose Gymnasium flags are `(terminated, truncated)`.
+fn status_of(terminated: bool, truncated: bool) -> EpisodeStatus {
+    match (terminated, truncated) {
+        (false, false) => EpisodeStatus::Running,
+        (true, false) => EpisodeStatus::Terminated,
+        (false, true) => EpisodeStatus::Truncated,
+        (true, true) => EpisodeStatus::TerminatedAtLimit,
+    }
+}
+
 /// Replays every recorded episode: reset to the recorded float64 state,
 /// apply the recorded actions, and compare the float64 state and the
 /// float32 observation after every step bit for bit, plus reward,
@@ -63,11 +76,11 @@ fn classic_car_matches_gymnasium_bit_for_bit() {
     let fx = fixture();
     assert_eq!(fx.env_id, "MountainCar-v0");
     assert!(!fx.gymnasium_version.is_empty());
-    assert_eq!(fx.episodes.len(), 3);
+    assert_eq!(fx.episodes.len(), 4);
     let task = MountainCar::task();
     let mut rng = Seed::root(0).rng();
-    let (mut n_steps, mut saw_edge, mut saw_terminated, mut saw_truncated) =
-        (0, false, false, false);
+    let (mut n_steps, mut saw_edge, mut saw_terminated, mut saw_truncated, mut saw_both) =
+        (0, false, false, false, false);
     for (e, ep) in fx.episodes.iter().enumerate() {
         let start = state_of(ep.initial.state_bits);
         let car = MountainCar::new().with_start(start).unwrap();
@@ -103,20 +116,20 @@ fn classic_car_matches_gymnasium_bit_for_bit() {
                 events: step.events,
             });
             assert_eq!(reward, rec.reward);
-            // Gymnasium may report both flags on the last step of the
-            // limit; termination wins (TimeLimit passes it through).
-            let expected = if rec.terminated {
-                EpisodeStatus::Terminated
-            } else if rec.truncated {
-                EpisodeStatus::Truncated
-            } else {
-                EpisodeStatus::Running
-            };
+            // Gymnasium reports both flags when the goal is reached on the
+            // last step of the limit: `TerminatedAtLimit`.
+            let expected = status_of(rec.terminated, rec.truncated);
             assert_eq!(step.status, expected, "episode {e} step {t}");
+            assert_eq!(
+                (step.status.is_terminated(), step.status.is_truncated()),
+                (rec.terminated, rec.truncated),
+                "episode {e} step {t}: flags"
+            );
             assert_eq!(task.is_goal(&step.state), rec.terminated);
             saw_edge |= step.state.position == MountainCar::MIN_POSITION;
-            saw_terminated |= rec.terminated;
-            saw_truncated |= rec.truncated;
+            saw_terminated |= rec.terminated && !rec.truncated;
+            saw_truncated |= rec.truncated && !rec.terminated;
+            saw_both |= rec.terminated && rec.truncated;
             prev = step.state;
             n_steps += 1;
         }
@@ -125,9 +138,64 @@ fn classic_car_matches_gymnasium_bit_for_bit() {
             Err(RlError::EpisodeOver)
         ));
     }
-    // The fixture exercises the time limit, the goal and the left edge.
-    assert!(saw_edge && saw_terminated && saw_truncated);
+    // The fixture exercises the time limit, the goal, both at once and the
+    // left edge.
+    assert!(saw_edge && saw_terminated && saw_truncated && saw_both);
     assert!(n_steps > 300, "{n_steps} steps");
+}
+
+/// The same episodes through `rl_core::gym::SingleTask` over the 200-step
+/// `TimeLimit`, Gymnasium's `(observation, reward, terminated, truncated)`
+/// shape: every value matches the recording bit for bit, including the
+/// episode that reaches the goal on the last allowed step, where Gymnasium
+/// reports both flags.
+#[test]
+fn single_task_flags_match_gymnasium_bit_for_bit() {
+    let fx = fixture();
+    let mut rng = Seed::root(0).rng();
+    let mut saw_both = false;
+    for (e, ep) in fx.episodes.iter().enumerate() {
+        let start = state_of(ep.initial.state_bits);
+        let car = MountainCar::new().with_start(start).unwrap();
+        let env = TimeLimit::new(car, MountainCar::MAX_EPISODE_STEPS).unwrap();
+        let mut gym = SingleTask::new(env, MountainCar::task());
+        assert_eq!(gym.reset(&mut rng), start);
+        for (t, rec) in ep.steps.iter().enumerate() {
+            let out = gym.step(rec.action, &mut rng).unwrap();
+            let got = [
+                out.observation.position.to_bits(),
+                out.observation.velocity.to_bits(),
+            ];
+            assert_eq!(got, rec.state_bits, "episode {e} step {t}: state");
+            assert_eq!(
+                obs_bits(gym.env().inner()),
+                rec.obs_bits,
+                "episode {e} step {t}: observation"
+            );
+            assert_eq!(
+                out.reward.to_bits(),
+                rec.reward.to_bits(),
+                "episode {e} step {t}: reward"
+            );
+            assert_eq!(
+                (out.terminated, out.truncated),
+                (rec.terminated, rec.truncated),
+                "episode {e} step {t}: (terminated, truncated)"
+            );
+            saw_both |= out.terminated && out.truncated;
+            // Gymnasium's episode ends exactly when either flag is set.
+            assert_eq!(
+                out.terminated || out.truncated,
+                t + 1 == ep.steps.len(),
+                "episode {e} step {t}: end of episode"
+            );
+        }
+        assert!(matches!(
+            gym.step(NO_PUSH, &mut rng),
+            Err(RlError::EpisodeOver)
+        ));
+    }
+    assert!(saw_both, "no episode reaches the goal on its last step");
 }
 
 #[test]

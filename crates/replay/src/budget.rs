@@ -16,9 +16,9 @@
 
 use crate::error::Result;
 use crate::transition::StoredTransition;
-use rand::Rng;
 use rl_core::LinearQ;
 use rl_core::learner::QLearning;
+use rl_core::seed::RlRng;
 use serde::{Deserialize, Serialize};
 
 /// How many stored transitions a strategy may replay in one call.
@@ -133,6 +133,11 @@ impl ReplayReport {
 /// an episode, and calls [`replay`](Self::replay) whenever its schedule says
 /// so. Replay applies `rl_core` Q-learning updates (eq. 2.4 / 4.7) to `q`.
 ///
+/// The trait is object safe: randomness comes in as the workspace's one
+/// generator type, [`RlRng`], so strategies can be compared behind
+/// `Box<dyn Replay<S>>` (the `agents` crate does). Every seeded stream of
+/// the workspace is an `RlRng` ([`rl_core::seed::Seed::rng`]).
+///
 /// ```
 /// use replay::{Replay, ReplayBudget, StoredTransition, UniformReplay};
 /// use rl_core::{EpisodeStatus, LinearQ};
@@ -149,6 +154,11 @@ impl ReplayReport {
 /// let report = buffer.replay(&mut q, &learner, ReplayBudget::Updates(2), &mut Seed::root(1).rng())?;
 /// assert_eq!(report.updates, 2);
 /// assert_eq!(q.q(&f.features(&1)?, 1)?, 75.0);
+///
+/// // The same through a trait object.
+/// let mut boxed: Box<dyn Replay<usize>> = Box::new(UniformReplay::new(100, 8)?);
+/// boxed.observe(StoredTransition::new(1usize, f.features(&1)?, 1, 100.0, 2usize, f.features(&2)?, EpisodeStatus::Terminated)?, 0.0)?;
+/// assert_eq!(boxed.replay(&mut q, &learner, ReplayBudget::Updates(3), &mut Seed::root(1).rng())?.updates, 3);
 /// # Ok::<(), replay::ReplayError>(())
 /// ```
 pub trait Replay<S> {
@@ -159,12 +169,12 @@ pub trait Replay<S> {
     fn end_episode(&mut self) -> Result<()>;
 
     /// Replays up to `budget` stored transitions into `q` with `learner`.
-    fn replay<R: Rng + ?Sized>(
+    fn replay(
         &mut self,
         q: &mut LinearQ,
         learner: &QLearning,
         budget: ReplayBudget,
-        rng: &mut R,
+        rng: &mut RlRng,
     ) -> Result<ReplayReport>;
 }
 
@@ -192,12 +202,12 @@ impl<S> Replay<S> for NoReplay {
         Ok(())
     }
 
-    fn replay<R: Rng + ?Sized>(
+    fn replay(
         &mut self,
         _q: &mut LinearQ,
         _learner: &QLearning,
         _budget: ReplayBudget,
-        _rng: &mut R,
+        _rng: &mut RlRng,
     ) -> Result<ReplayReport> {
         Ok(ReplayReport::default())
     }

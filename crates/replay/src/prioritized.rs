@@ -25,6 +25,7 @@ use rand::{Rng, RngExt};
 use rl_core::LinearQ;
 use rl_core::ParamError;
 use rl_core::learner::QLearning;
+use rl_core::seed::RlRng;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
@@ -402,12 +403,12 @@ impl<S> Replay<S> for PrioritizedReplay<S> {
     /// (smaller while the buffer holds fewer). Each sampled transition gets
     /// the weighted update `alpha w delta` in sample order, and its priority
     /// becomes the |delta| computed just before its update.
-    fn replay<R: Rng + ?Sized>(
+    fn replay(
         &mut self,
         q: &mut LinearQ,
         learner: &QLearning,
         budget: ReplayBudget,
-        rng: &mut R,
+        rng: &mut RlRng,
     ) -> Result<ReplayReport> {
         let mut remaining = budget.limit().ok_or(ReplayError::UnboundedBudget {
             strategy: "prioritized replay",

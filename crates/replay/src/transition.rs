@@ -87,6 +87,35 @@ impl<S> StoredTransition<S> {
         Ok(t)
     }
 
+    /// The transition that `experience` describes, between the states
+    /// `state` and `next_state` (copies of the feature buffers are kept).
+    /// Checked as [`new`](Self::new) checks.
+    ///
+    /// ```
+    /// use replay::StoredTransition;
+    /// use rl_core::EpisodeStatus;
+    /// use rl_core::features::{FeatureMap, Tabular};
+    /// use rl_core::learner::Experience;
+    ///
+    /// let f = Tabular::new(5)?;
+    /// let (x, x_next) = (f.features(&3)?, f.features(&4)?);
+    /// let e = Experience { x: &x, action: 1, reward: 100.0, x_next: &x_next, status: EpisodeStatus::Terminated };
+    /// let t = StoredTransition::from_experience(3usize, &e, 4usize)?;
+    /// assert_eq!((t.action, t.reward, t.x_next.indices()), (1, 100.0, x_next.indices()));
+    /// # Ok::<(), replay::ReplayError>(())
+    /// ```
+    pub fn from_experience(state: S, experience: &Experience<'_>, next_state: S) -> Result<Self> {
+        Self::new(
+            state,
+            experience.x.clone(),
+            experience.action,
+            experience.reward,
+            next_state,
+            experience.x_next.clone(),
+            experience.status,
+        )
+    }
+
     /// Checks the invariants [`new`](Self::new) enforces, plus that every
     /// feature index is in range and distinct (a deserialised
     /// `ActiveFeatures` is not checked by `rl-core`, and `LinearQ` trusts

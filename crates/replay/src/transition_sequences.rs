@@ -23,9 +23,9 @@ use crate::library::SequenceLibrary;
 use crate::sequence::{HighReward, HighRewardRule, Sequence};
 use crate::transition::StoredTransition;
 use crate::virtual_sequences::{Intersect, VirtualLibrary};
-use rand::Rng;
 use rl_core::LinearQ;
 use rl_core::learner::QLearning;
+use rl_core::seed::RlRng;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -371,12 +371,12 @@ impl<S: Clone, M: Intersect<S>> Replay<S> for TransitionSequenceReplay<S, M> {
     /// Algorithm 5: replays every sequence of L_v (oldest first), then of L
     /// (oldest first) if enabled, each in [`ReplayOrder`], until the budget
     /// is spent. [`ReplayBudget::Exhaust`] replays each sequence once.
-    fn replay<R: Rng + ?Sized>(
+    fn replay(
         &mut self,
         q: &mut LinearQ,
         learner: &QLearning,
         budget: ReplayBudget,
-        _rng: &mut R,
+        _rng: &mut RlRng,
     ) -> Result<ReplayReport> {
         let mut remaining = budget.limit();
         let mut report = ReplayReport::default();

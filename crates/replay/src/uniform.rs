@@ -8,6 +8,7 @@ use crate::transition::StoredTransition;
 use rand::{Rng, RngExt};
 use rl_core::LinearQ;
 use rl_core::learner::QLearning;
+use rl_core::seed::RlRng;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
@@ -164,12 +165,12 @@ impl<S> Replay<S> for UniformReplay<S> {
     /// batch, and every batch while the buffer holds fewer than
     /// `batch_size` transitions, is smaller). An empty buffer replays
     /// nothing.
-    fn replay<R: Rng + ?Sized>(
+    fn replay(
         &mut self,
         q: &mut LinearQ,
         learner: &QLearning,
         budget: ReplayBudget,
-        rng: &mut R,
+        rng: &mut RlRng,
     ) -> Result<ReplayReport> {
         let mut remaining = budget.limit().ok_or(ReplayError::UnboundedBudget {
             strategy: "uniform replay",

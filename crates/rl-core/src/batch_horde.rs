@@ -1021,11 +1021,7 @@ impl<T> BatchHorde<T> {
         // Each task's view of the transition: the calls a Horde makes, in
         // the same order.
         for ((task, status), reward) in self.tasks.iter().zip(&mut sc.status).zip(&mut sc.reward) {
-            *status = if task.is_goal(step.next_state) {
-                EpisodeStatus::Terminated
-            } else {
-                step.status
-            };
+            *status = crate::task::task_status(task.is_goal(step.next_state), step.status);
             *reward = task.reward(&transition);
         }
 

@@ -13,9 +13,17 @@ use serde::{Deserialize, Serialize};
 /// Whether an episode goes on after a step.
 ///
 /// Only [`TimeLimit`](crate::time_limit::TimeLimit) produces `Truncated`
-/// (Gymnasium's lesson: an environment that ends itself *terminates*, a time
-/// limit *truncates*). Learners bootstrap from the next state on `Running`
-/// and `Truncated`, never on `Terminated`.
+/// and `TerminatedAtLimit` (Gymnasium's lesson: an environment that ends
+/// itself *terminates*, a time limit *truncates*; when both happen on the
+/// same step Gymnasium reports both). Learners bootstrap from the next state
+/// on `Running` and `Truncated`, never on `Terminated` or
+/// `TerminatedAtLimit`. Ask [`is_terminated`](Self::is_terminated) and
+/// [`is_truncated`](Self::is_truncated) rather than comparing with one
+/// variant, so that `TerminatedAtLimit` counts as both.
+///
+/// The serialised form is serde's unit-variant index (bincode) or name
+/// (JSON); `TerminatedAtLimit` was added last, so data written before it
+/// existed still reads back unchanged.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum EpisodeStatus {
     /// The episode continues.
@@ -24,19 +32,77 @@ pub enum EpisodeStatus {
     Terminated,
     /// The episode was cut by a time limit: the next state still has a value.
     Truncated,
+    /// The environment or task reached a terminal state on the very step the
+    /// time limit ran out; Gymnasium reports `terminated` and `truncated`
+    /// both. The next state has no value: learners treat it exactly as
+    /// `Terminated`.
+    TerminatedAtLimit,
 }
 
 impl EpisodeStatus {
     /// `true` unless the episode continues.
+    ///
+    /// ```
+    /// use rl_core::env::EpisodeStatus;
+    /// assert!(!EpisodeStatus::Running.is_done());
+    /// assert!(EpisodeStatus::Terminated.is_done());
+    /// assert!(EpisodeStatus::Truncated.is_done());
+    /// assert!(EpisodeStatus::TerminatedAtLimit.is_done());
+    /// ```
     #[inline]
     pub fn is_done(self) -> bool {
         !matches!(self, EpisodeStatus::Running)
     }
 
-    /// `true` when a learner should bootstrap from the next state.
+    /// `true` when a learner should bootstrap from the next state: the
+    /// episode goes on or was only cut by a time limit.
+    ///
+    /// ```
+    /// use rl_core::env::EpisodeStatus;
+    /// assert!(EpisodeStatus::Running.bootstraps());
+    /// assert!(EpisodeStatus::Truncated.bootstraps());
+    /// assert!(!EpisodeStatus::Terminated.bootstraps());
+    /// assert!(!EpisodeStatus::TerminatedAtLimit.bootstraps());
+    /// ```
     #[inline]
     pub fn bootstraps(self) -> bool {
-        !matches!(self, EpisodeStatus::Terminated)
+        !self.is_terminated()
+    }
+
+    /// `true` when the next state is terminal: Gymnasium's `terminated`
+    /// flag (`Terminated` or `TerminatedAtLimit`).
+    ///
+    /// ```
+    /// use rl_core::env::EpisodeStatus;
+    /// assert!(EpisodeStatus::Terminated.is_terminated());
+    /// assert!(EpisodeStatus::TerminatedAtLimit.is_terminated());
+    /// assert!(!EpisodeStatus::Truncated.is_terminated());
+    /// assert!(!EpisodeStatus::Running.is_terminated());
+    /// ```
+    #[inline]
+    pub fn is_terminated(self) -> bool {
+        matches!(
+            self,
+            EpisodeStatus::Terminated | EpisodeStatus::TerminatedAtLimit
+        )
+    }
+
+    /// `true` when the time limit ran out on this step: Gymnasium's
+    /// `truncated` flag (`Truncated` or `TerminatedAtLimit`).
+    ///
+    /// ```
+    /// use rl_core::env::EpisodeStatus;
+    /// assert!(EpisodeStatus::Truncated.is_truncated());
+    /// assert!(EpisodeStatus::TerminatedAtLimit.is_truncated());
+    /// assert!(!EpisodeStatus::Terminated.is_truncated());
+    /// assert!(!EpisodeStatus::Running.is_truncated());
+    /// ```
+    #[inline]
+    pub fn is_truncated(self) -> bool {
+        matches!(
+            self,
+            EpisodeStatus::Truncated | EpisodeStatus::TerminatedAtLimit
+        )
     }
 }
 
@@ -116,7 +182,7 @@ pub struct Transition<'a, S> {
 /// [`RlError::InvalidAction`](crate::RlError::InvalidAction) for an action
 /// outside `0..num_actions()` and
 /// [`RlError::EpisodeOver`](crate::RlError::EpisodeOver) when stepped after a
-/// `Terminated` step without a reset.
+/// terminated step ([`EpisodeStatus::is_terminated`]) without a reset.
 ///
 /// ```
 /// use rl_core::env::{Environment, EpisodeStatus};
@@ -158,5 +224,30 @@ pub fn check_action(action: usize, num_actions: usize) -> Result<()> {
             action,
             num_actions,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::EpisodeStatus;
+
+    /// Saved files (rl-core and replay persistence) hold statuses as
+    /// bincode's unit-variant index: the old variants must keep theirs.
+    #[test]
+    fn serialised_variant_indices_are_stable() {
+        let cfg = bincode::config::standard();
+        for (status, index) in [
+            (EpisodeStatus::Running, 0u8),
+            (EpisodeStatus::Terminated, 1),
+            (EpisodeStatus::Truncated, 2),
+            (EpisodeStatus::TerminatedAtLimit, 3),
+        ] {
+            let bytes = bincode::serde::encode_to_vec(status, cfg).unwrap();
+            assert_eq!(bytes, [index], "{status:?}");
+            let (back, n): (EpisodeStatus, usize) =
+                bincode::serde::decode_from_slice(&bytes, cfg).unwrap();
+            assert_eq!((back, n), (status, 1));
+        }
+        assert!(bincode::serde::decode_from_slice::<EpisodeStatus, _>(&[4], cfg).is_err());
     }
 }

@@ -18,6 +18,18 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 /// Parameters of eq. 3.6.
+///
+/// ```
+/// use rl_core::eval::EvalParams;
+/// let p = EvalParams::new(20, 50)?;
+/// assert_eq!((p.n_trials(), p.n_greedy()), (20, 50));
+/// assert_eq!(EvalParams::thesis(), EvalParams::new(100, 100)?);
+/// assert!(EvalParams::new(0, 100).is_err());
+/// // Give up sooner when looking for a non-goal start state.
+/// assert!(p.max_start_attempts(100).is_ok());
+/// assert!(p.max_start_attempts(0).is_err());
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct EvalParams {
     n_trials: usize,
@@ -62,6 +74,24 @@ impl EvalParams {
 }
 
 /// Resets `env` until its state is not a goal of `task`.
+///
+/// ```
+/// use rl_core::eval::non_goal_start;
+/// use rl_core::seed::Seed;
+/// use rl_core::task::{GoalRewards, GoalTask};
+/// use rl_core::toy::Corridor;
+///
+/// let task = GoalTask::new(|s: &usize| *s == 0, GoalRewards::NAVIGATION);
+/// let mut rng = Seed::root(0).rng();
+/// let mut env = Corridor::new(2)?; // starts in cell 0 or 1
+/// for _ in 0..10 {
+///     assert_eq!(non_goal_start(&mut env, &task, 1000, &mut rng)?, 1);
+/// }
+/// // A world that always starts at the goal has no non-goal start.
+/// let mut stuck = Corridor::new(2)?.with_start(0);
+/// assert!(non_goal_start(&mut stuck, &task, 5, &mut rng).is_err());
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 pub fn non_goal_start<E, T, R>(
     env: &mut E,
     task: &T,
@@ -87,10 +117,10 @@ where
 /// The average return `g_k` of eq. 3.6 for the greedy policy of `q` on `task`.
 ///
 /// Ties between greedy actions are broken at random from `rng`. If the
-/// environment itself ends a trial early (a `Terminated` or `Truncated`
-/// step), the trial's remaining rewards are zero: the thesis's worlds never
-/// end on their own during evaluation, and continuing past a terminal state
-/// is undefined.
+/// environment itself ends a trial early (any
+/// [done](crate::env::EpisodeStatus::is_done) step), the trial's remaining
+/// rewards are zero: the thesis's worlds never end on their own during
+/// evaluation, and continuing past a terminal state is undefined.
 ///
 /// ```
 /// use rl_core::eval::{average_return, EvalParams};
@@ -172,6 +202,30 @@ pub fn ge(returns: &[f64]) -> Option<f64> {
 /// Greedy steps from the state `env` is in (typically just reset) until
 /// `task`'s goal is reached, or `None` if it is not reached within `max_steps` (Fig. 3.6's
 /// "initial steps to goal").
+///
+/// ```
+/// use rl_core::env::Environment;
+/// use rl_core::eval::steps_to_goal;
+/// use rl_core::features::Tabular;
+/// use rl_core::seed::Seed;
+/// use rl_core::task::{GoalRewards, GoalTask};
+/// use rl_core::toy::Corridor;
+/// use rl_core::value::LinearQ;
+///
+/// let task = GoalTask::new(|s: &usize| *s == 4, GoalRewards::NAVIGATION);
+/// let mut right = LinearQ::zeros(2, 5)?; // a policy that always moves right
+/// for cell in 0..5 {
+///     let i = right.index(cell, Corridor::RIGHT);
+///     right.weights_mut()[i] = 1.0;
+/// }
+/// let mut rng = Seed::root(0).rng();
+/// let mut env = Corridor::new(5)?.with_start(1);
+/// env.reset(&mut rng);
+/// assert_eq!(steps_to_goal(&mut env, &task, &Tabular::new(5)?, &right, 10, &mut rng)?, Some(3));
+/// env.reset(&mut rng);
+/// assert_eq!(steps_to_goal(&mut env, &task, &Tabular::new(5)?, &right, 2, &mut rng)?, None);
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 pub fn steps_to_goal<E, T, F, R>(
     env: &mut E,
     task: &T,

@@ -37,6 +37,15 @@ impl ActiveFeatures {
     }
 
     /// A buffer holding `indices`, checked for range and distinctness.
+    ///
+    /// ```
+    /// use rl_core::features::ActiveFeatures;
+    /// let x = ActiveFeatures::from_indices(10, [2, 7])?;
+    /// assert_eq!((x.dim(), x.len()), (10, 2));
+    /// assert!(ActiveFeatures::from_indices(10, [2, 2]).is_err());
+    /// assert!(ActiveFeatures::from_indices(10, [10]).is_err());
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn from_indices(dim: usize, indices: impl IntoIterator<Item = usize>) -> Result<Self> {
         let mut x = ActiveFeatures::new(dim);
         for i in indices {
@@ -70,6 +79,15 @@ impl ActiveFeatures {
     }
 
     /// Removes every active feature, keeping the allocation.
+    ///
+    /// ```
+    /// use rl_core::features::ActiveFeatures;
+    /// let mut x = ActiveFeatures::from_indices(4, [1, 3])?;
+    /// x.clear();
+    /// assert!(x.is_empty());
+    /// x.push(1)?; // no longer a duplicate
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     #[inline]
     pub fn clear(&mut self) {
         self.indices.clear();
@@ -93,6 +111,14 @@ impl ActiveFeatures {
     }
 
     /// Checks that this buffer indexes a space of `dim` features.
+    ///
+    /// ```
+    /// use rl_core::features::ActiveFeatures;
+    /// let x = ActiveFeatures::new(204);
+    /// assert!(x.expect_dim(204).is_ok());
+    /// let e = x.expect_dim(200).unwrap_err();
+    /// assert_eq!((e.expected, e.actual), (200, 204));
+    /// ```
     #[inline]
     pub fn expect_dim(&self, dim: usize) -> Result<(), DimensionError> {
         if self.dim == dim {
@@ -108,6 +134,32 @@ impl ActiveFeatures {
 }
 
 /// Maps a state to its active binary features.
+///
+/// Implement [`dim`](Self::dim) and [`write`](Self::write);
+/// [`features`](Self::features) comes with them. `write` reuses the
+/// caller's buffer, so a learning loop allocates nothing per step.
+///
+/// ```
+/// use rl_core::features::{ActiveFeatures, FeatureMap};
+///
+/// /// A 5 x 5 grid cell `(x, y)` as one x feature and one y feature.
+/// struct Axes;
+/// impl FeatureMap<(usize, usize)> for Axes {
+///     fn dim(&self) -> usize { 10 }
+///     fn write(&self, &(x, y): &(usize, usize), out: &mut ActiveFeatures) -> rl_core::Result<()> {
+///         out.expect_dim(self.dim())?;
+///         out.clear();
+///         out.push(x)?;
+///         out.push(5 + y)
+///     }
+/// }
+/// let mut x = ActiveFeatures::new(Axes.dim());
+/// Axes.write(&(1, 4), &mut x)?;
+/// assert_eq!(x.indices(), &[1, 9]);
+/// assert_eq!(Axes.features(&(0, 0))?.indices(), &[0, 5]);
+/// assert!(Axes.features(&(5, 0)).is_err()); // x out of range
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 pub trait FeatureMap<S: ?Sized> {
     /// Dimension of the feature space.
     fn dim(&self) -> usize;
@@ -158,6 +210,15 @@ impl FeatureMap<usize> for Tabular {
 }
 
 /// The range and bin count of one state dimension.
+///
+/// ```
+/// use rl_core::features::BinSpec;
+/// let position = BinSpec::new(-1.2, 0.6, 18)?; // mountain car, 0.1 per bin
+/// assert_eq!(position.bins(), 18);
+/// assert!(BinSpec::new(1.0, 1.0, 10).is_err()); // empty range
+/// assert!(BinSpec::new(0.0, 1.0, 0).is_err());
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BinSpec {
     low: f64,
@@ -191,6 +252,17 @@ impl BinSpec {
     }
 
     /// The bin of `x`; values outside the range fall in the end bins.
+    ///
+    /// ```
+    /// use rl_core::features::BinSpec;
+    /// let b = BinSpec::new(0.0, 30.0, 100)?;
+    /// assert_eq!(b.bin(0.0)?, 0);
+    /// assert_eq!(b.bin(15.0)?, 50);
+    /// assert_eq!(b.bin(30.0)?, 99); // the upper end is in the last bin
+    /// assert_eq!(b.bin(-5.0)?, 0);  // outside: the end bins
+    /// assert!(b.bin(f64::NAN).is_err());
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     #[inline]
     pub fn bin(&self, x: f64) -> Result<usize> {
         if !x.is_finite() {

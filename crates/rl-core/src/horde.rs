@@ -44,11 +44,7 @@ impl<T> Demon<T> {
     where
         T: Task<S>,
     {
-        let status = if self.task.is_goal(step.next_state) {
-            EpisodeStatus::Terminated
-        } else {
-            step.status
-        };
+        let status = crate::task::task_status(self.task.is_goal(step.next_state), step.status);
         let exp = Experience {
             x: step.x,
             action: step.action,
@@ -92,7 +88,9 @@ pub struct BehaviourStep<'a, S> {
     ///
     /// Pass `Truncated` when the episode ends for a reason that does not make
     /// `s'` terminal for every task (a time limit, or the primary task
-    /// reaching its goal), `Terminated` only when the world itself ended.
+    /// reaching its goal), `Terminated` (or `TerminatedAtLimit`, as a
+    /// [`TimeLimit`](crate::time_limit::TimeLimit) reports it on its last
+    /// step) only when the world itself ended.
     pub status: EpisodeStatus,
 }
 

@@ -20,7 +20,22 @@ use serde::{Deserialize, Serialize};
 /// `status` is the status *for this task*: `Terminated` when `s'` is a goal
 /// of the task or terminal in the environment (no bootstrap), `Truncated`
 /// when the episode was cut but `s'` still has a value (bootstrap, then clear
-/// traces), `Running` otherwise.
+/// traces), `Running` otherwise. `TerminatedAtLimit` (terminal on the step a
+/// time limit ran out) is learned exactly as `Terminated`: learners only ask
+/// [`EpisodeStatus::bootstraps`] and [`EpisodeStatus::is_done`].
+///
+/// ```
+/// use rl_core::env::EpisodeStatus;
+/// use rl_core::features::{FeatureMap, Tabular};
+/// use rl_core::learner::Experience;
+///
+/// let f = Tabular::new(5)?;
+/// let (x, x_next) = (f.features(&3)?, f.features(&4)?);
+/// // Cell 3 -> 4, the task's goal: +100, and no bootstrap from the goal.
+/// let e = Experience { x: &x, action: 1, reward: 100.0, x_next: &x_next, status: EpisodeStatus::Terminated };
+/// assert!(!e.status.bootstraps());
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 #[derive(Debug, Clone, Copy)]
 pub struct Experience<'a> {
     /// Active features of the state the action was taken in.
@@ -36,6 +51,32 @@ pub struct Experience<'a> {
 }
 
 /// A temporal-difference control learner over a [`LinearQ`].
+///
+/// Code written against the trait runs with either learner:
+///
+/// ```
+/// use rl_core::env::EpisodeStatus;
+/// use rl_core::features::ActiveFeatures;
+/// use rl_core::learner::{Experience, Learner, QLambda, QLambdaParams, QLearning};
+/// use rl_core::value::LinearQ;
+///
+/// /// Learns one terminal transition of reward 1, `n` times.
+/// fn drill(learner: &mut impl Learner, q: &mut LinearQ, n: usize) -> rl_core::Result<f64> {
+///     let (x, x2) = (ActiveFeatures::from_indices(2, [0])?, ActiveFeatures::from_indices(2, [1])?);
+///     let e = Experience { x: &x, action: 0, reward: 1.0, x_next: &x2, status: EpisodeStatus::Terminated };
+///     let mut delta = 0.0;
+///     for _ in 0..n {
+///         delta = learner.update(q, &e)?;
+///     }
+///     Ok(delta)
+/// }
+/// let mut q = LinearQ::zeros(1, 2)?;
+/// assert!(drill(&mut QLearning::new(0.5, 0.9)?, &mut q, 20)? < 1e-5);
+/// let mut q = LinearQ::zeros(1, 2)?;
+/// let mut ql = QLambda::new(QLambdaParams::new(0.5, 0.9, 0.9)?, &q);
+/// assert!(drill(&mut ql, &mut q, 20)? < 1e-5);
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 pub trait Learner {
     /// Applies one update and returns its TD error.
     ///
@@ -55,6 +96,23 @@ pub trait Learner {
 /// features: with the thesis's 4 active features and alpha = 0.3 a single
 /// update overshoots the target (`1.2 delta`), which can diverge. The thesis
 /// does not say whether it scaled alpha; both are offered.
+///
+/// ```
+/// use rl_core::env::EpisodeStatus;
+/// use rl_core::features::ActiveFeatures;
+/// use rl_core::learner::{Experience, Learner, QLearning, StepScaling};
+/// use rl_core::value::LinearQ;
+///
+/// let x = ActiveFeatures::from_indices(4, [0, 1, 2, 3])?; // 4 active features
+/// let end = ActiveFeatures::new(4);
+/// let e = Experience { x: &x, action: 0, reward: 1.0, x_next: &end, status: EpisodeStatus::Terminated };
+/// for (scaling, q_after) in [(StepScaling::PerFeature, 1.2), (StepScaling::ByActiveCount, 0.3)] {
+///     let mut q = LinearQ::zeros(1, 4)?;
+///     QLearning::new(0.3, 0.9)?.step_scaling(scaling).update(&mut q, &e)?;
+///     assert!((q.q(&x, 0)? - q_after).abs() < 1e-12); // 4 x 0.3 overshoots the target 1
+/// }
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum StepScaling {
     /// Eq. 2.7 as written: each active weight moves by `alpha delta`.
@@ -159,6 +217,23 @@ impl QLearning {
     }
 
     /// The TD error of `e` under `q`, without updating.
+    ///
+    /// ```
+    /// use rl_core::env::EpisodeStatus;
+    /// use rl_core::features::ActiveFeatures;
+    /// use rl_core::learner::{Experience, QLearning};
+    /// use rl_core::value::LinearQ;
+    ///
+    /// // Q(s', .) = (2, 5): the target is r + gamma max Q(s', .) = 1 + 0.5 * 5.
+    /// let q = LinearQ::from_weights(2, 2, vec![0.0, 0.0, 2.0, 5.0])?;
+    /// let (x, x2) = (ActiveFeatures::from_indices(2, [0])?, ActiveFeatures::from_indices(2, [1])?);
+    /// let learner = QLearning::new(0.1, 0.5)?;
+    /// let e = Experience { x: &x, action: 0, reward: 1.0, x_next: &x2, status: EpisodeStatus::Running };
+    /// assert_eq!(learner.td_error(&q, &e)?, 3.5);
+    /// let end = Experience { status: EpisodeStatus::Terminated, ..e };
+    /// assert_eq!(learner.td_error(&q, &end)?, 1.0); // no bootstrap
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn td_error(&self, q: &LinearQ, e: &Experience<'_>) -> Result<f64> {
         check(q, e)?;
         let target = if e.status.bootstraps() {
@@ -171,6 +246,21 @@ impl QLearning {
 
     /// Like [`Learner::update`], with the step size scaled by `weight`
     /// (an importance-sampling weight of prioritized replay, in (0, 1]).
+    ///
+    /// ```
+    /// use rl_core::env::EpisodeStatus;
+    /// use rl_core::features::ActiveFeatures;
+    /// use rl_core::learner::{Experience, QLearning};
+    /// use rl_core::value::LinearQ;
+    ///
+    /// let mut q = LinearQ::zeros(1, 2)?;
+    /// let (x, x2) = (ActiveFeatures::from_indices(2, [0])?, ActiveFeatures::from_indices(2, [1])?);
+    /// let e = Experience { x: &x, action: 0, reward: 10.0, x_next: &x2, status: EpisodeStatus::Terminated };
+    /// let delta = QLearning::new(0.5, 0.9)?.update_weighted(&mut q, &e, 0.2)?;
+    /// assert_eq!(delta, 10.0);
+    /// assert_eq!(q.q(&x, 0)?, 1.0); // 0.5 * 0.2 * 10
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn update_weighted(&self, q: &mut LinearQ, e: &Experience<'_>, weight: f64) -> Result<f64> {
         let delta = self.td_error(q, e)?;
         if !(weight.is_finite() && weight >= 0.0) {
@@ -257,6 +347,14 @@ impl QLambdaParams {
     }
 
     /// Sets the magnitude below which trace entries are dropped, in [0, 1).
+    ///
+    /// ```
+    /// use rl_core::learner::QLambdaParams;
+    /// let p = QLambdaParams::new(0.3, 0.9, 0.9)?.trace_threshold(1e-3)?;
+    /// assert_eq!(p.threshold().get(), 1e-3);
+    /// assert!(QLambdaParams::new(0.3, 0.9, 0.9)?.trace_threshold(1.0).is_err());
+    /// # Ok::<(), rl_core::ParamError>(())
+    /// ```
     pub fn trace_threshold(mut self, threshold: f64) -> Result<Self, crate::ParamError> {
         self.trace_threshold = TraceThreshold::new(threshold)?;
         Ok(self)
@@ -368,6 +466,24 @@ impl QLambda {
     }
 
     /// The current eligibility traces.
+    ///
+    /// ```
+    /// use rl_core::env::EpisodeStatus;
+    /// use rl_core::features::ActiveFeatures;
+    /// use rl_core::learner::{Experience, Learner, QLambda, QLambdaParams};
+    /// use rl_core::value::LinearQ;
+    ///
+    /// let mut q = LinearQ::zeros(2, 3)?;
+    /// let mut learner = QLambda::new(QLambdaParams::new(0.3, 0.9, 0.5)?, &q);
+    /// let (x, x2) = (ActiveFeatures::from_indices(3, [0])?, ActiveFeatures::from_indices(3, [1])?);
+    /// let e = Experience { x: &x, action: 1, reward: 0.0, x_next: &x2, status: EpisodeStatus::Running };
+    /// learner.update(&mut q, &e)?;
+    /// // The trace of (feature 0, action 1) was set to 1, then decayed by gamma lambda.
+    /// assert!((learner.traces().get(q.index(0, 1)) - 0.45).abs() < 1e-12);
+    /// learner.reset_episode(); // an abandoned episode: forget the traces
+    /// assert!(learner.traces().is_empty());
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn traces(&self) -> &SparseTraces {
         &self.traces
     }

@@ -63,12 +63,48 @@ pub fn greedy<R: Rng + ?Sized>(q: &[f64], rng: &mut R) -> Result<usize> {
 }
 
 /// Chooses an action given the Q-values of the current state.
+///
+/// Policies are generic over the caller's generator, so every draw comes
+/// from a seeded stream. A policy of your own:
+///
+/// ```
+/// use rand::{Rng, RngExt};
+/// use rl_core::policy::{greedy, Policy};
+/// use rl_core::seed::Seed;
+///
+/// /// Greedy, except that action 0 ("hold") is never chosen at random.
+/// struct NoisyMover(f64);
+/// impl Policy for NoisyMover {
+///     fn select<R: Rng + ?Sized>(&self, q: &[f64], rng: &mut R) -> rl_core::Result<usize> {
+///         if q.len() > 1 && rng.random_bool(self.0) {
+///             Ok(rng.random_range(1..q.len()))
+///         } else {
+///             greedy(q, rng)
+///         }
+///     }
+/// }
+/// let mut rng = Seed::root(0).rng();
+/// let a = NoisyMover(0.5).select(&[1.0, 0.0, 0.0], &mut rng)?;
+/// assert!(a < 3);
+/// assert_eq!(NoisyMover(0.0).select(&[1.0, 0.0, 0.0], &mut rng)?, 0);
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 pub trait Policy {
     /// An action in `0..q.len()`.
     fn select<R: Rng + ?Sized>(&self, q: &[f64], rng: &mut R) -> Result<usize>;
 }
 
 /// Always greedy, ties broken uniformly.
+///
+/// ```
+/// use rl_core::policy::{Greedy, Policy};
+/// use rl_core::seed::Seed;
+/// let mut rng = Seed::root(0).rng();
+/// assert_eq!(Greedy.select(&[-1.0, 4.0, 2.0], &mut rng)?, 1);
+/// assert!(Greedy.select(&[], &mut rng).is_err());
+/// assert!(Greedy.select(&[0.0, f64::NAN], &mut rng).is_err());
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Greedy;
 
@@ -143,6 +179,17 @@ impl Softmax {
     }
 
     /// The action probabilities for `q`, written into `out`.
+    ///
+    /// ```
+    /// use rl_core::policy::Softmax;
+    /// let mut p = Vec::new();
+    /// Softmax::new(1.0)?.probabilities_into(&[0.0, 0.0], &mut p)?;
+    /// assert_eq!(p, [0.5, 0.5]);
+    /// // Large values do not overflow: only differences matter.
+    /// Softmax::new(1.0)?.probabilities_into(&[1000.0, 1000.0 + 2f64.ln()], &mut p)?;
+    /// assert!((p[1] - 2.0 / 3.0).abs() < 1e-12);
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn probabilities_into(&self, q: &[f64], out: &mut Vec<f64>) -> Result<()> {
         non_empty(q)?;
         finite(q)?;

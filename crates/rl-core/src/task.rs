@@ -1,6 +1,6 @@
 //! Tasks: a reward function and a goal over an environment's transitions.
 
-use crate::env::{Events, Transition};
+use crate::env::{EpisodeStatus, Events, Transition};
 use serde::{Deserialize, Serialize};
 
 /// The reward and goal of one task.
@@ -14,6 +14,54 @@ pub trait Task<S> {
 
     /// Whether `state` is a goal of this task.
     fn is_goal(&self, state: &S) -> bool;
+}
+
+/// The status of one step *for a task*: terminal at the task's own goal,
+/// otherwise the behaviour episode's status (see [`behaviour_status`]).
+///
+/// This is the rule that lets one behaviour stream teach many tasks off
+/// policy (ch. 3 and 4): reaching a task's goal ends nothing but that task's
+/// return (no bootstrap from its goal, Experience's `Terminated`), and when
+/// the behaviour episode ends anywhere else the task bootstraps from `s'`
+/// (`Truncated`), because `s'` still has a value for it.
+///
+/// ```
+/// use rl_core::EpisodeStatus::{Running, Terminated, Truncated};
+/// use rl_core::task::task_status;
+/// assert_eq!(task_status(true, Running), Terminated);
+/// assert_eq!(task_status(false, Running), Running);
+/// assert_eq!(task_status(false, Truncated), Truncated);
+/// ```
+#[inline]
+pub fn task_status(reached_goal: bool, behaviour: EpisodeStatus) -> EpisodeStatus {
+    if reached_goal {
+        EpisodeStatus::Terminated
+    } else {
+        behaviour
+    }
+}
+
+/// The status of the behaviour episode after a step, as every other task
+/// sees it: the behaviour episode also ends when the behaviour's own task
+/// reaches its goal, which for the other tasks is a cut (`Truncated`), not a
+/// terminal state. A world that ended the episode keeps its status.
+///
+/// ```
+/// use rl_core::EpisodeStatus::{Running, Terminated, Truncated};
+/// use rl_core::task::{behaviour_status, task_status};
+/// // The behaviour (primary) task reached its goal: a secondary task that
+/// // did not reach its own bootstraps from s'.
+/// assert_eq!(task_status(false, behaviour_status(true, Running)), Truncated);
+/// assert_eq!(behaviour_status(false, Running), Running);
+/// assert_eq!(behaviour_status(true, Terminated), Terminated);
+/// ```
+#[inline]
+pub fn behaviour_status(behaviour_goal_reached: bool, world: EpisodeStatus) -> EpisodeStatus {
+    if behaviour_goal_reached && world == EpisodeStatus::Running {
+        EpisodeStatus::Truncated
+    } else {
+        world
+    }
 }
 
 impl<S, T: Task<S> + ?Sized> Task<S> for Box<T> {

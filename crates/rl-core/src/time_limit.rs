@@ -1,4 +1,5 @@
-//! The time-limit wrapper: the only source of `Truncated`.
+//! The time-limit wrapper: the only source of `Truncated` and
+//! `TerminatedAtLimit`.
 
 use crate::env::{Environment, EpisodeStatus, Step};
 use crate::error::{Result, RlError};
@@ -6,9 +7,13 @@ use rand::Rng;
 
 /// Ends an episode as [`EpisodeStatus::Truncated`] after `max_steps` steps.
 ///
-/// A `Terminated` step of the inner environment passes through unchanged;
-/// the wrapper itself never reports `Terminated`, because running out of
-/// time says nothing about the value of the state reached.
+/// A `Terminated` step of the inner environment before the limit passes
+/// through unchanged; the wrapper itself never reports `Terminated`, because
+/// running out of time says nothing about the value of the state reached.
+/// When the inner environment terminates on the very step the limit runs
+/// out, the step is [`EpisodeStatus::TerminatedAtLimit`]: terminated *and*
+/// truncated, as Gymnasium's `TimeLimit` reports it (it sets `truncated`
+/// whenever `elapsed >= max_episode_steps`, whatever `terminated` is).
 ///
 /// ```
 /// use rl_core::env::{Environment, EpisodeStatus};
@@ -87,10 +92,103 @@ impl<E: Environment> Environment for TimeLimit<E> {
         }
         let mut step = self.inner.step(action, rng)?;
         self.elapsed += 1;
-        if step.status == EpisodeStatus::Running && self.elapsed >= self.max_steps {
-            step.status = EpisodeStatus::Truncated;
+        if self.elapsed >= self.max_steps {
+            step.status = match step.status {
+                EpisodeStatus::Running => EpisodeStatus::Truncated,
+                EpisodeStatus::Terminated => EpisodeStatus::TerminatedAtLimit,
+                // Already cut (a nested limit) or both.
+                done @ (EpisodeStatus::Truncated | EpisodeStatus::TerminatedAtLimit) => done,
+            };
         }
         self.done = step.status.is_done();
         Ok(step)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::seed::Seed;
+    use crate::toy::{Corridor, SlipperyCorridor};
+
+    /// A 3-cell slip-free corridor whose cell 2 is terminal, started at 0:
+    /// two steps right terminate it.
+    fn terminal_corridor(max_steps: usize) -> TimeLimit<SlipperyCorridor> {
+        let slip = crate::params::Probability::new(0.0).unwrap();
+        TimeLimit::new(SlipperyCorridor::new(3, slip).unwrap(), max_steps).unwrap()
+    }
+
+    fn reset_at_zero<R: Rng>(env: &mut TimeLimit<SlipperyCorridor>, rng: &mut R) {
+        // SlipperyCorridor starts at a random non-terminal cell (0 or 1).
+        while env.reset(rng) != 0 {}
+    }
+
+    #[test]
+    fn terminal_on_the_last_step_is_terminated_at_limit() {
+        let mut rng = Seed::root(0).rng();
+        let mut env = terminal_corridor(2);
+        reset_at_zero(&mut env, &mut rng);
+        assert_eq!(
+            env.step(Corridor::RIGHT, &mut rng).unwrap().status,
+            EpisodeStatus::Running
+        );
+        let last = env.step(Corridor::RIGHT, &mut rng).unwrap().status;
+        assert_eq!(last, EpisodeStatus::TerminatedAtLimit);
+        assert!(last.is_terminated() && last.is_truncated() && !last.bootstraps());
+        assert!(matches!(
+            env.step(Corridor::RIGHT, &mut rng),
+            Err(RlError::EpisodeOver)
+        ));
+    }
+
+    #[test]
+    fn terminal_before_the_last_step_is_terminated_only() {
+        let mut rng = Seed::root(0).rng();
+        let mut env = terminal_corridor(3);
+        reset_at_zero(&mut env, &mut rng);
+        env.step(Corridor::RIGHT, &mut rng).unwrap();
+        let last = env.step(Corridor::RIGHT, &mut rng).unwrap().status;
+        assert_eq!(last, EpisodeStatus::Terminated);
+        assert!(last.is_terminated() && !last.is_truncated());
+        assert!(matches!(
+            env.step(Corridor::RIGHT, &mut rng),
+            Err(RlError::EpisodeOver)
+        ));
+    }
+
+    #[test]
+    fn running_at_the_limit_is_truncated_only() {
+        let mut rng = Seed::root(0).rng();
+        let mut env = terminal_corridor(2);
+        reset_at_zero(&mut env, &mut rng);
+        env.step(Corridor::RIGHT, &mut rng).unwrap();
+        let last = env.step(Corridor::LEFT, &mut rng).unwrap().status;
+        assert_eq!(last, EpisodeStatus::Truncated);
+        assert!(!last.is_terminated() && last.is_truncated() && last.bootstraps());
+        assert!(matches!(
+            env.step(Corridor::RIGHT, &mut rng),
+            Err(RlError::EpisodeOver)
+        ));
+    }
+
+    #[test]
+    fn nested_limits_keep_the_inner_verdict() {
+        let mut rng = Seed::root(0).rng();
+        // The inner limit cuts at 2; the outer one runs out on the same step.
+        let slip = crate::params::Probability::new(0.0).unwrap();
+        let inner = TimeLimit::new(SlipperyCorridor::new(3, slip).unwrap(), 2).unwrap();
+        let mut env = TimeLimit::new(inner, 2).unwrap();
+        while env.reset(&mut rng) != 0 {}
+        env.step(Corridor::RIGHT, &mut rng).unwrap();
+        assert_eq!(
+            env.step(Corridor::RIGHT, &mut rng).unwrap().status,
+            EpisodeStatus::TerminatedAtLimit
+        );
+        while env.reset(&mut rng) != 0 {}
+        env.step(Corridor::RIGHT, &mut rng).unwrap();
+        assert_eq!(
+            env.step(Corridor::LEFT, &mut rng).unwrap().status,
+            EpisodeStatus::Truncated
+        );
     }
 }

@@ -53,6 +53,14 @@ impl TryFrom<RawLinearQ> for LinearQ {
 
 impl LinearQ {
     /// All-zero weights for `num_actions >= 1` actions over `dim >= 1` features.
+    ///
+    /// ```
+    /// use rl_core::value::LinearQ;
+    /// let q = LinearQ::zeros(9, 204)?; // the ch. 3 agent: 9 actions, 204 features
+    /// assert_eq!(q.weights().len(), 9 * 204);
+    /// assert!(LinearQ::zeros(0, 204).is_err());
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn zeros(num_actions: usize, dim: usize) -> Result<Self> {
         Self::check_shape(num_actions, dim)?;
         Ok(LinearQ {
@@ -64,6 +72,15 @@ impl LinearQ {
 
     /// A model from stored weights (`num_actions * dim` finite values,
     /// feature-major as in [`LinearQ::index`]).
+    ///
+    /// ```
+    /// use rl_core::value::LinearQ;
+    /// let q = LinearQ::from_weights(2, 2, vec![1.0, 2.0, 3.0, 4.0])?;
+    /// assert_eq!(q.weights()[q.index(1, 0)], 3.0); // feature 1, action 0
+    /// assert!(LinearQ::from_weights(2, 2, vec![0.0; 3]).is_err()); // wrong length
+    /// assert!(LinearQ::from_weights(1, 1, vec![f64::NAN]).is_err());
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn from_weights(num_actions: usize, dim: usize, weights: Vec<f64>) -> Result<Self> {
         Self::check_shape(num_actions, dim)?;
         if weights.len() != num_actions * dim {
@@ -118,6 +135,14 @@ impl LinearQ {
 
     /// Position of the weight of feature `i` and action `a` in
     /// [`weights`](Self::weights): `i * num_actions + a`.
+    ///
+    /// ```
+    /// use rl_core::value::LinearQ;
+    /// let q = LinearQ::zeros(3, 10)?;
+    /// assert_eq!(q.index(0, 2), 2);
+    /// assert_eq!(q.index(4, 1), 13);
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     #[inline]
     pub fn index(&self, feature: usize, action: usize) -> usize {
         feature * self.num_actions + action
@@ -130,12 +155,30 @@ impl LinearQ {
     }
 
     /// Mutable access to all weights, for algorithms that set them directly.
+    ///
+    /// ```
+    /// use rl_core::features::ActiveFeatures;
+    /// use rl_core::value::LinearQ;
+    /// let mut q = LinearQ::zeros(2, 3)?;
+    /// let i = q.index(2, 1);
+    /// q.weights_mut()[i] = 5.0;
+    /// assert_eq!(q.q(&ActiveFeatures::from_indices(3, [2])?, 1)?, 5.0);
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     #[inline]
     pub fn weights_mut(&mut self) -> &mut [f64] {
         &mut self.weights
     }
 
     /// The weights of one action over all features (a strided copy).
+    ///
+    /// ```
+    /// use rl_core::value::LinearQ;
+    /// let q = LinearQ::from_weights(2, 3, vec![1.0, 10.0, 2.0, 20.0, 3.0, 30.0])?;
+    /// assert_eq!(q.action_weights(1)?, vec![10.0, 20.0, 30.0]);
+    /// assert!(q.action_weights(2).is_err());
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn action_weights(&self, action: usize) -> Result<Vec<f64>> {
         self.check_action(action)?;
         Ok(self
@@ -165,7 +208,20 @@ impl LinearQ {
         Ok(self.q_unchecked(x, action))
     }
 
-    /// Writes `Q(s, a)` for every action into `out` (length `num_actions`).
+    /// Writes `Q(s, a)` for every action into `out` (length `num_actions`):
+    /// the allocation-free form of [`q_values`](Self::q_values) for a
+    /// learning loop.
+    ///
+    /// ```
+    /// use rl_core::features::ActiveFeatures;
+    /// use rl_core::value::LinearQ;
+    /// let q = LinearQ::from_weights(2, 2, vec![1.0, 2.0, 3.0, 4.0])?;
+    /// let mut out = vec![0.0; q.num_actions()];
+    /// q.q_values_into(&ActiveFeatures::from_indices(2, [0, 1])?, &mut out)?;
+    /// assert_eq!(out, [4.0, 6.0]);
+    /// assert!(q.q_values_into(&ActiveFeatures::new(2), &mut [0.0; 3]).is_err());
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn q_values_into(&self, x: &ActiveFeatures, out: &mut [f64]) -> Result<()> {
         self.check_features(x)?;
         if out.len() != self.num_actions {
@@ -181,6 +237,16 @@ impl LinearQ {
     }
 
     /// `Q(s, a)` for every action in a new vector.
+    ///
+    /// ```
+    /// use rl_core::features::ActiveFeatures;
+    /// use rl_core::value::LinearQ;
+    /// let q = LinearQ::from_weights(3, 1, vec![0.5, -1.0, 2.0])?;
+    /// assert_eq!(q.q_values(&ActiveFeatures::from_indices(1, [0])?)?, vec![0.5, -1.0, 2.0]);
+    /// // Features of another dimension are an error, not a panic.
+    /// assert!(q.q_values(&ActiveFeatures::from_indices(2, [1])?).is_err());
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn q_values(&self, x: &ActiveFeatures) -> Result<Vec<f64>> {
         let mut out = vec![0.0; self.num_actions];
         self.q_values_into(x, &mut out)?;
@@ -188,6 +254,16 @@ impl LinearQ {
     }
 
     /// `max_a Q(s, a)`.
+    ///
+    /// ```
+    /// use rl_core::features::ActiveFeatures;
+    /// use rl_core::value::LinearQ;
+    /// let q = LinearQ::from_weights(3, 1, vec![0.5, -1.0, 2.0])?;
+    /// assert_eq!(q.max_q(&ActiveFeatures::from_indices(1, [0])?)?, 2.0);
+    /// // No active feature: every action's value is 0.
+    /// assert_eq!(q.max_q(&ActiveFeatures::new(1))?, 0.0);
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn max_q(&self, x: &ActiveFeatures) -> Result<f64> {
         self.check_features(x)?;
         Ok(self.max_q_unchecked(x))

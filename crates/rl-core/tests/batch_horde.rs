@@ -181,7 +181,8 @@ fn params() -> impl Strategy<Value = QLambdaParams> {
 }
 
 /// One operation of a stream: `(kind, action, roll)`.
-/// kind 0-15: a behaviour step (roll 0: Terminated, 1: Truncated);
+/// kind 0-15: a behaviour step (roll 0: Terminated, 1: Truncated,
+/// 2: TerminatedAtLimit);
 /// 16: `reset_episode`; 17: add a task; 18: save and load the BatchHorde.
 fn ops() -> impl Strategy<Value = Vec<(u8, usize, u8)>> {
     proptest::collection::vec((0u8..19, 0usize..32, 0u8..24), 1..160)
@@ -273,6 +274,7 @@ proptest! {
                     let status = match roll {
                         0 => EpisodeStatus::Terminated,
                         1 => EpisodeStatus::Truncated,
+                        2 => EpisodeStatus::TerminatedAtLimit,
                         _ => EpisodeStatus::Running,
                     };
                     let (x, x2) = (grid.features(s), grid.features(s2));

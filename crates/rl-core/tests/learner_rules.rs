@@ -80,11 +80,14 @@ fn terminal_does_not_bootstrap_and_truncated_does() {
     let (s0, s1) = (fx(dim, &[0]), fx(dim, &[1]));
     let mut learner = QLearning::new(1.0, 0.5).unwrap();
 
-    let mut q = LinearQ::from_weights(2, dim, w.clone()).unwrap();
-    let d = learner
-        .update(&mut q, &exp(&s0, 0, 1.0, &s1, EpisodeStatus::Terminated))
-        .unwrap();
-    assert_eq!(d, 1.0);
+    // Terminal on the step a time limit ran out: still terminal.
+    for status in [EpisodeStatus::Terminated, EpisodeStatus::TerminatedAtLimit] {
+        let mut q = LinearQ::from_weights(2, dim, w.clone()).unwrap();
+        let d = learner
+            .update(&mut q, &exp(&s0, 0, 1.0, &s1, status))
+            .unwrap();
+        assert_eq!(d, 1.0);
+    }
 
     let mut q = LinearQ::from_weights(2, dim, w.clone()).unwrap();
     let d = learner
@@ -93,15 +96,15 @@ fn terminal_does_not_bootstrap_and_truncated_does() {
     assert_eq!(d, 1.0 + 0.5 * 50.0);
 
     // Q(lambda): the same rule, and traces are cleared after either end.
-    for status in [EpisodeStatus::Terminated, EpisodeStatus::Truncated] {
+    for status in [
+        EpisodeStatus::Terminated,
+        EpisodeStatus::Truncated,
+        EpisodeStatus::TerminatedAtLimit,
+    ] {
         let mut q = LinearQ::from_weights(2, dim, w.clone()).unwrap();
         let mut ql = QLambda::new(QLambdaParams::new(1.0, 0.5, 0.9).unwrap(), &q);
         let d = ql.update(&mut q, &exp(&s0, 0, 1.0, &s1, status)).unwrap();
-        let expected = if status == EpisodeStatus::Terminated {
-            1.0
-        } else {
-            26.0
-        };
+        let expected = if status.is_terminated() { 1.0 } else { 26.0 };
         assert_eq!(d, expected);
         assert!(ql.traces().is_empty());
     }

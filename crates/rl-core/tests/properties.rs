@@ -2,9 +2,12 @@
 //! with `prop_` so `cargo xtask proptest` can run them with more cases.
 
 use proptest::prelude::*;
+use rl_core::gym::SingleTask;
+use rl_core::params::Probability;
 use rl_core::persist;
 use rl_core::prelude::*;
 use rl_core::similarity::cosine_similarity;
+use rl_core::toy::SlipperyCorridor;
 
 fn finite_f64() -> impl Strategy<Value = f64> {
     prop_oneof![
@@ -24,6 +27,44 @@ fn linear_q() -> impl Strategy<Value = LinearQ> {
         proptest::collection::vec(finite_f64(), a * d)
             .prop_map(move |w| LinearQ::from_weights(a, d, w).unwrap())
     })
+}
+
+/// Steps `gym` through `actions` (resetting after every episode) and checks
+/// Gymnasium's `TimeLimit` rule on every step: `terminated` is "the task's
+/// goal or a terminal state of the world", `truncated` is
+/// `elapsed >= max_steps`, each regardless of the other.
+fn gym_flags_match<E, T>(
+    mut gym: SingleTask<E, T>,
+    world_terminal: impl Fn(&usize) -> bool,
+    max_steps: usize,
+    actions: &[usize],
+    rng: &mut RlRng,
+) -> Result<(), TestCaseError>
+where
+    E: Environment<State = usize>,
+    T: Task<usize>,
+{
+    gym.reset(rng);
+    let mut elapsed = 0;
+    for &a in actions {
+        let out = gym.step(a, rng).unwrap();
+        elapsed += 1;
+        let terminated = gym.task().is_goal(&out.observation) || world_terminal(&out.observation);
+        let truncated = elapsed >= max_steps;
+        prop_assert_eq!(
+            (out.terminated, out.truncated),
+            (terminated, truncated),
+            "step {} at cell {}",
+            elapsed,
+            out.observation
+        );
+        if out.terminated || out.truncated {
+            prop_assert!(matches!(gym.step(a, rng), Err(RlError::EpisodeOver)));
+            gym.reset(rng);
+            elapsed = 0;
+        }
+    }
+    Ok(())
 }
 
 proptest! {
@@ -95,13 +136,37 @@ proptest! {
         for a in actions {
             let step = env.step(a, &mut rng).unwrap();
             t += 1;
-            prop_assert_ne!(step.status, EpisodeStatus::Terminated);
+            prop_assert!(!step.status.is_terminated(), "{:?}", step.status);
+            prop_assert_eq!(step.status.is_truncated(), t == max_steps);
             prop_assert_eq!(step.status == EpisodeStatus::Truncated, t == max_steps);
             if step.status.is_done() {
                 prop_assert!(env.step(a, &mut rng).is_err());
                 env.reset(&mut rng);
                 t = 0;
             }
+        }
+    }
+
+    #[test]
+    fn prop_single_task_flags_follow_gymnasiums_time_limit(
+        len in 2usize..10,
+        max_steps in 1usize..30,
+        slip in 0.0..0.5f64,
+        world_ends in any::<bool>(),
+        goal in 0usize..10,
+        actions in proptest::collection::vec(0usize..2, 1..200),
+        seed in any::<u64>(),
+    ) {
+        let mut rng = Seed::root(seed).rng();
+        let task = GoalTask::new(move |s: &usize| *s == goal % len, GoalRewards::NAVIGATION);
+        if world_ends {
+            // The last cell is terminal in the environment itself.
+            let world = SlipperyCorridor::new(len, Probability::new(slip).unwrap()).unwrap();
+            let env = TimeLimit::new(world, max_steps).unwrap();
+            gym_flags_match(SingleTask::new(env, task), |s| *s + 1 == len, max_steps, &actions, &mut rng)?;
+        } else {
+            let env = TimeLimit::new(Corridor::new(len).unwrap(), max_steps).unwrap();
+            gym_flags_match(SingleTask::new(env, task), |_| false, max_steps, &actions, &mut rng)?;
         }
     }
 
@@ -125,7 +190,7 @@ proptest! {
                     let x = features.features(&s).unwrap();
                     let a = policy.select(&q.q_values(&x).unwrap(), &mut pol_rng).unwrap();
                     let step = env.step(a, &mut env_rng).unwrap();
-                    let r = if step.status == EpisodeStatus::Terminated { 1.0 } else { 0.0 };
+                    let r = if step.status.is_terminated() { 1.0 } else { 0.0 };
                     let x2 = features.features(&step.state).unwrap();
                     learner.update(&mut q, &Experience { x: &x, action: a, reward: r, x_next: &x2, status: step.status }).unwrap();
                     trace.push((s, a));

@@ -77,11 +77,14 @@ pub trait Target: Sync {
 
 /// The [`Error::Cell`] for a failure of `cell` of target `target`, as a
 /// closure for `map_err`.
-pub fn cell_error<'a>(target: &'a str, cell: &'a CellSpec) -> impl Fn(String) -> Error + 'a {
-    move |message| Error::Cell {
+pub fn cell_error<'a, E: std::fmt::Display>(
+    target: &'a str,
+    cell: &'a CellSpec,
+) -> impl Fn(E) -> Error + 'a {
+    move |e| Error::Cell {
         target: target.to_string(),
         cell: cell.id.clone(),
-        message,
+        message: e.to_string(),
     }
 }
 

@@ -7,7 +7,9 @@ use evobot_sim::sensor_world::Layout;
 use rl_core::seed::Seed;
 use serde::{Deserialize, Serialize};
 
-use super::run::{self, MAP_CELLS, RunConfig, mean};
+use agents::stats::mean;
+
+use super::run::{self, MAP_CELLS, RunConfig};
 use crate::Error;
 use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
 use crate::reproduce::format::sig;
@@ -86,20 +88,12 @@ impl Target for ClusterMap {
             .map(|r| {
                 let cell = Cell {
                     run: r,
-                    config: RunConfig {
-                        tolerance: 1.0,
-                        seed_variance: 0.1,
-                        epsilon: 0.3,
-                        episodes,
+                    config: {
                         // The cut keeps Q(lambda) stable (see T3.2), so the
                         // map is drawn from a run that does not diverge.
-                        watkins: true,
-                        max_steps: 5000,
-                        eval_at: vec![],
-                        eval_trials: 1,
-                        eval_steps: 1,
-                        priors: false,
-                        map_cells: if r == 0 { MAP_CELLS } else { 0 },
+                        let mut c = RunConfig::new(1.0, 0.1, 0.3, episodes, true);
+                        c.map_cells = if r == 0 { MAP_CELLS } else { 0 };
+                        c
                     },
                 };
                 CellSpec::new(format!("run={r}"), &cell)
@@ -113,11 +107,11 @@ impl Target for ClusterMap {
         to_json(
             "F3.3 output",
             &Output {
-                clusters: out.clusters,
-                patterns: out.patterns,
-                created_episode: out.created_episode,
+                clusters: out.run.clusters,
+                patterns: out.run.patterns,
+                created_episode: out.run.created_episode,
                 map: out.map,
-                diverged_at: out.diverged.map(|d| d.episode),
+                diverged_at: out.run.diverged.map(|d| d.episode),
             },
         )
     }

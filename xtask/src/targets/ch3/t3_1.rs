@@ -6,7 +6,9 @@ use std::path::Path;
 use rl_core::seed::Seed;
 use serde::{Deserialize, Serialize};
 
-use super::run::{self, RunConfig, RunOutput, mean, std_error};
+use agents::stats::{mean, std_error};
+
+use super::run::{self, RunConfig, RunOutput};
 use crate::Error;
 use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
 use crate::reproduce::format::sig;
@@ -82,19 +84,7 @@ impl Target for ClusterCounts {
         for &v0 in &SEED_VARIANCES {
             for &n in &TOLERANCES {
                 for r in 0..runs {
-                    let config = RunConfig {
-                        tolerance: n,
-                        seed_variance: v0,
-                        epsilon: 0.3,
-                        episodes,
-                        watkins: false,
-                        max_steps: 5000,
-                        eval_at: vec![],
-                        eval_trials: 1,
-                        eval_steps: 1,
-                        priors: false,
-                        map_cells: 0,
-                    };
+                    let config = RunConfig::new(n, v0, 0.3, episodes, false);
                     let cell = Cell {
                         seed_variance: v0,
                         tolerance: n,
@@ -114,11 +104,11 @@ impl Target for ClusterCounts {
         to_json(
             "T3.1 output",
             &Output {
-                clusters: out.clusters.last().copied().unwrap_or(0),
-                patterns: out.patterns,
-                members: out.members,
-                fe_frequency: out.fe_frequency,
-                diverged_at: out.diverged.map(|d| d.episode),
+                clusters: out.run.clusters.last().copied().unwrap_or(0),
+                patterns: out.run.patterns,
+                members: out.run.members,
+                fe_frequency: out.run.fe_frequency,
+                diverged_at: out.run.diverged.map(|d| d.episode),
             },
         )
     }

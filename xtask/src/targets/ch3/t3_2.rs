@@ -12,7 +12,10 @@ use std::path::Path;
 use rl_core::seed::Seed;
 use serde::{Deserialize, Serialize};
 
-use super::run::{self, Divergence, EvalPoint, PriorsResult, RunConfig, TASKS, mean, std_error};
+use agents::discovery::{Divergence, EvalPoint};
+use agents::stats::{mean, std_error};
+
+use super::run::{self, PriorsResult, RunConfig, TASKS};
 use crate::Error;
 use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
 use crate::reproduce::format::sig;
@@ -113,23 +116,14 @@ impl Target for TaskReturns {
         for watkins in [false, true] {
             for &eps in &EPSILONS {
                 for r in 0..runs {
-                    let config = RunConfig {
-                        tolerance: 1.0,
-                        seed_variance: 0.1,
-                        epsilon: eps,
-                        episodes,
-                        watkins,
-                        max_steps: 5000,
-                        eval_at: EPISODES
-                            .iter()
-                            .copied()
-                            .filter(|&e| e <= episodes)
-                            .collect(),
-                        eval_trials: 100,
-                        eval_steps: 100,
-                        priors: true,
-                        map_cells: 0,
-                    };
+                    let at = EPISODES
+                        .iter()
+                        .copied()
+                        .filter(|&e| e <= episodes)
+                        .collect();
+                    let mut config =
+                        RunConfig::new(1.0, 0.1, eps, episodes, watkins).evaluated(at, 100, 100);
+                    config.priors = true;
                     let cell = Cell {
                         epsilon: eps,
                         watkins,
@@ -150,10 +144,10 @@ impl Target for TaskReturns {
         to_json(
             "T3.2 output",
             &Output {
-                evals: out.evals,
+                evals: out.run.evals,
                 priors: out.priors,
-                clusters: out.clusters.last().copied().unwrap_or(0),
-                diverged: out.diverged,
+                clusters: out.run.clusters.last().copied().unwrap_or(0),
+                diverged: out.run.diverged,
             },
         )
     }

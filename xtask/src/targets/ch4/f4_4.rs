@@ -9,7 +9,11 @@ use std::path::Path;
 use rl_core::seed::Seed;
 use serde::{Deserialize, Serialize};
 
-use super::nav::{self, DEFAULT_MEMORY, Memory, NavConfig, NavOutput, World};
+use agents::secondary::SecondaryOutput;
+use agents::stats::{mean, mean_curve};
+use agents::{AgentConfig, EvalConfig, EvalSchedule};
+
+use super::worlds::{self, DEFAULT_MEMORY, Memory, World};
 use crate::Error;
 use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
 use crate::reproduce::format::sig;
@@ -108,7 +112,7 @@ pub const MOUNTAIN_CAR: ReplayTarget = ReplayTarget {
 };
 
 impl ReplayTarget {
-    fn config(&self, mode: Mode) -> (u32, NavConfig) {
+    fn config(&self, mode: Mode) -> (u32, AgentConfig) {
         // The mountain car runs 5000 episodes in the thesis; evaluating all
         // eleven learners after every one of them would cost 5.5e8 greedy
         // steps per run, so its full mode evaluates every 25th episode.
@@ -118,20 +122,14 @@ impl ReplayTarget {
             (Mode::Quick, World::MountainCar) => (2, 100, 20, 5, 2000),
             (Mode::Full, World::MountainCar) => (50, 5000, 100, 25, 2000),
         };
-        (
-            runs,
-            NavConfig {
-                episodes,
-                epsilon: 0.1,
-                max_steps,
-                eval_trials: trials,
-                eval_steps: 100,
-                eval_every: every,
-                extra_memories: SETTINGS.to_vec(),
-                buffer_capacity: 100_000,
-                backward_variant: true,
-            },
-        )
+        let mut cfg = AgentConfig::new(worlds::learner(), 0.1, episodes, max_steps);
+        cfg.eval = EvalConfig {
+            trials,
+            steps: 100,
+            schedule: EvalSchedule::Every(every),
+        };
+        cfg.replay = worlds::secondary_learners(100_000, &SETTINGS, true);
+        (runs, cfg)
     }
 }
 
@@ -140,16 +138,13 @@ impl ReplayTarget {
 pub struct Cell {
     /// Run index.
     pub run: u32,
-    /// The run.
-    pub config: NavConfig,
+    /// The agent: every hyperparameter of the run.
+    pub config: AgentConfig,
 }
 
+/// G_e: the mean of the evaluated returns.
 fn ge(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        0.0
-    } else {
-        v.iter().sum::<f64>() / v.len() as f64
-    }
+    mean(v.iter().copied())
 }
 
 impl Target for ReplayTarget {
@@ -178,7 +173,8 @@ impl Target for ReplayTarget {
 
     fn run_cell(&self, cell: &CellSpec, seed: Seed) -> Result<CellOutput, Error> {
         let c: Cell = cell.config_as()?;
-        let out = nav::run(self.world, &c.config, seed).map_err(cell_error(self.id(), cell))?;
+        let out = worlds::run_secondary(self.world, &c.config, seed)
+            .map_err(cell_error(self.id(), cell))?;
         to_json("replay target output", &out)
     }
 
@@ -190,12 +186,12 @@ impl Target for ReplayTarget {
     ) -> Result<ReportSection, Error> {
         let (runs, cfg) = self.config(mode);
         let th = self.thesis;
-        let names = nav::learner_names(&cfg);
+        let names: Vec<String> = cfg.replay.iter().map(|l| l.name.clone()).collect();
         let report_err = |message: String| Error::Report {
             target: self.id.into(),
             message,
         };
-        let mut outs: Vec<NavOutput> = Vec::new();
+        let mut outs: Vec<SecondaryOutput> = Vec::new();
         for (spec, output) in cells {
             outs.push(from_json(&format!("output of {}", spec.id), output)?);
         }
@@ -221,9 +217,8 @@ impl Target for ReplayTarget {
         let evals = outs.iter().map(|o| o.returns[0].len()).min().unwrap_or(0);
         let curve: Vec<Vec<f64>> = (0..n)
             .map(|i| {
-                (0..evals)
-                    .map(|e| ge(&outs.iter().map(|o| o.returns[i][e]).collect::<Vec<_>>()))
-                    .collect()
+                let runs: Vec<Vec<f64>> = outs.iter().map(|o| o.returns[i].clone()).collect();
+                mean_curve(&runs)
             })
             .collect();
         let steps: u64 = outs.iter().map(|o| o.steps).sum();
@@ -238,7 +233,11 @@ impl Target for ReplayTarget {
         let mut comparison = MdTable::new(
             format!(
                 "G_e (mean over the evaluated episodes, every {}, of the secondary task's g_k, eq. 3.6 with {} trials x {} greedy steps), mean over {runs} runs x {episodes} episodes (thesis: {} x {}, every episode), and replay updates per run.",
-                cfg.eval_every, cfg.eval_trials, cfg.eval_steps, th.scale.0, th.scale.1
+                worlds::eval_every(&cfg),
+                cfg.eval.trials,
+                cfg.eval.steps,
+                th.scale.0,
+                th.scale.1
             ),
             &["learner", "thesis G_e", "our G_e", "replay updates per run"],
         );
@@ -339,7 +338,7 @@ impl Target for ReplayTarget {
         ];
 
         let episodes_axis: Vec<f64> = (1..=evals)
-            .map(|e| (e * cfg.eval_every as usize) as f64)
+            .map(|e| (e * worlds::eval_every(&cfg) as usize) as f64)
             .collect();
         let mut columns: Vec<(String, Vec<f64>)> = vec![("episode".into(), episodes_axis.clone())];
         for i in 0..n {
@@ -386,7 +385,7 @@ impl Target for ReplayTarget {
         )?;
         let computed = format!(
             "The ch. 4 {} (docs/thesis-map.md), primary task B learned by Q-learning with an \
-             eps-greedy behaviour (eps {}), alpha 0.3, gamma 0.9; the secondary task T learned off policy from \
+             eps-greedy behaviour (eps {}), alpha {}, gamma {}; the secondary task T learned off policy from \
              the same transitions by Q-learning plus replay. All learners of a run see one behaviour stream; at \
              each episode end the default transition-sequence learner (mb = mt = {}, nv = {}, tau 1) replays its \
              libraries in full (Alg. 5) and uniform and prioritized replay (exponent 1, buffers of {}) get exactly \
@@ -400,9 +399,11 @@ impl Target for ReplayTarget {
                 World::MountainCar => "mountain car variant",
             },
             cfg.epsilon,
+            cfg.learner.alpha,
+            cfg.learner.gamma,
             DEFAULT_MEMORY.m_b,
             DEFAULT_MEMORY.n_v,
-            cfg.buffer_capacity,
+            worlds::buffer_capacity(&cfg),
             cfg.max_steps
         );
         Ok(ReportSection {

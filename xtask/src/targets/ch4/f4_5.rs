@@ -7,8 +7,11 @@ use std::path::Path;
 use rl_core::seed::Seed;
 use serde::{Deserialize, Serialize};
 
-use super::nav::DEFAULT_MEMORY;
-use super::primary::{self, PrimaryConfig, PrimaryOutput, STRATEGIES};
+use agents::primary::PrimaryOutput;
+use agents::stats::{head_mean, mean, mean_curve, tail_mean};
+use agents::{AgentConfig, EvalConfig, EvalSchedule};
+
+use super::worlds::{self, DEFAULT_MEMORY};
 use crate::Error;
 use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
 use crate::reproduce::format::sig;
@@ -35,35 +38,23 @@ pub struct PrimaryReplay;
 pub struct Cell {
     /// Run index.
     pub run: u32,
-    /// The run.
-    pub config: PrimaryConfig,
+    /// The agents: every hyperparameter of the run.
+    pub config: AgentConfig,
 }
 
-fn config(mode: Mode, epsilon: f64) -> (u32, PrimaryConfig) {
+fn config(mode: Mode, epsilon: f64) -> (u32, AgentConfig) {
     let (runs, episodes, trials) = match mode {
         Mode::Quick => (2, 100, 20),
         Mode::Full => (30, 1000, 100),
     };
-    (
-        runs,
-        PrimaryConfig {
-            episodes,
-            epsilon,
-            max_steps: 1000,
-            eval_trials: trials,
-            eval_steps: 100,
-            eval_every: 1,
-            buffer_capacity: 100_000,
-        },
-    )
-}
-
-fn mean(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        0.0
-    } else {
-        v.iter().sum::<f64>() / v.len() as f64
-    }
+    let mut cfg = AgentConfig::new(worlds::learner(), epsilon, episodes, 1000);
+    cfg.eval = EvalConfig {
+        trials,
+        steps: 100,
+        schedule: EvalSchedule::Every(1),
+    };
+    cfg.replay = worlds::compared_strategies(100_000);
+    (runs, cfg)
 }
 
 /// Mean curves and window means of one epsilon's runs.
@@ -105,7 +96,7 @@ impl Target for PrimaryReplay {
 
     fn run_cell(&self, cell: &CellSpec, seed: Seed) -> Result<CellOutput, Error> {
         let c: Cell = cell.config_as()?;
-        let out = primary::run(&c.config, seed).map_err(cell_error(self.id(), cell))?;
+        let out = worlds::run_primary(&c.config, seed).map_err(cell_error(self.id(), cell))?;
         to_json("F4.5 output", &out)
     }
 
@@ -119,7 +110,9 @@ impl Target for PrimaryReplay {
             target: self.id().into(),
             message,
         };
-        let n = STRATEGIES.len();
+        let (_, cfg) = config(mode, EPSILONS[0]);
+        let names: Vec<String> = cfg.replay.iter().map(|l| l.name.clone()).collect();
+        let n = names.len();
         let mut summaries = Vec::new();
         for eps in EPSILONS {
             let mut outs: Vec<PrimaryOutput> = Vec::new();
@@ -140,40 +133,30 @@ impl Target for PrimaryReplay {
                     "a cell at eps {eps} has the wrong strategies"
                 )));
             }
-            let evals = outs.iter().map(|o| o.returns[0].len()).min().unwrap_or(0);
             let curve: Vec<Vec<f64>> = (0..n)
                 .map(|i| {
-                    (0..evals)
-                        .map(|e| mean(&outs.iter().map(|o| o.returns[i][e]).collect::<Vec<_>>()))
-                        .collect()
+                    let runs: Vec<Vec<f64>> = outs.iter().map(|o| o.returns[i].clone()).collect();
+                    mean_curve(&runs)
                 })
                 .collect();
-            let early_n = ((evals as f64 * EARLY).ceil() as usize).clamp(1, evals.max(1));
-            let late_n = ((evals as f64 * LATE).ceil() as usize).clamp(1, evals.max(1));
-            let window = |lo: usize, hi: usize| -> Vec<f64> {
-                (0..n)
-                    .map(|i| mean(&curve[i][lo.min(evals)..hi.min(evals)]))
-                    .collect()
-            };
             summaries.push(Summary {
                 epsilon: eps,
                 runs: outs.len(),
-                early: window(0, early_n),
-                overall: window(0, evals),
-                late: window(evals.saturating_sub(late_n), evals),
+                early: curve.iter().map(|c| head_mean(c, EARLY)).collect(),
+                overall: curve.iter().map(|c| mean(c.iter().copied())).collect(),
+                late: curve.iter().map(|c| tail_mean(c, LATE)).collect(),
                 updates: (0..n)
-                    .map(|i| mean(&outs.iter().map(|o| o.updates[i] as f64).collect::<Vec<_>>()))
+                    .map(|i| mean(outs.iter().map(|o| o.updates[i] as f64)))
                     .collect(),
                 curve,
             });
         }
-        let (_, cfg) = config(mode, EPSILONS[0]);
 
         let mut comparison = MdTable::new(
             format!(
                 "Primary task's g_k (eq. 3.6, {} trials x {} greedy steps, after every episode), mean over the runs: over the first {:.0} % of the episodes (early), all of them (G_e), and the last {:.0} % (late); replay updates per run. The thesis gives Fig. 4.5 only, no numbers.",
-                cfg.eval_trials,
-                cfg.eval_steps,
+                cfg.eval.trials,
+                cfg.eval.steps,
                 EARLY * 100.0,
                 LATE * 100.0
             ),
@@ -188,10 +171,10 @@ impl Target for PrimaryReplay {
             ],
         );
         for s in &summaries {
-            for (i, name) in STRATEGIES.iter().enumerate() {
+            for (i, name) in names.iter().enumerate() {
                 comparison.push(vec![
                     s.epsilon.to_string(),
-                    (*name).into(),
+                    name.clone(),
                     s.runs.to_string(),
                     sig(s.early[i], 4),
                     sig(s.overall[i], 4),
@@ -265,7 +248,7 @@ impl Target for PrimaryReplay {
             .unwrap_or(0);
         columns.push(("episode".into(), (1..=evals).map(|e| e as f64).collect()));
         for s in &summaries {
-            for (i, name) in STRATEGIES.iter().enumerate() {
+            for (i, name) in names.iter().enumerate() {
                 columns.push((
                     format!("eps{}_{}", s.epsilon, name.replace(' ', "_")),
                     s.curve[i][..evals].to_vec(),
@@ -291,7 +274,7 @@ impl Target for PrimaryReplay {
                 legend: Legend::LowerRight,
                 series: (0..n)
                     .map(|i| Series {
-                        label: STRATEGIES[i].into(),
+                        label: names[i].clone(),
                         points: s.curve[i]
                             .iter()
                             .enumerate()
@@ -310,13 +293,19 @@ impl Target for PrimaryReplay {
         figure::write_svg(&out_dir.join(&figures[0].file), &plots, (720, 400))?;
         let computed = format!(
             "The ch. 4 navigation world; replay applied to the primary task B. Each strategy drives its own \
-             agent, eps-greedy on its own values (Q-learning, alpha 0.3, gamma 0.9), so the agents' experience \
+             agent, eps-greedy on its own values (Q-learning, alpha {}, gamma {}), so the agents' experience \
              differs; their worlds, policies and replay draw from streams with the same seeds. The agents run \
              in lockstep: in every episode the transition-sequence agent (mb = mt = {}, nv = {}, tau 1) replays \
              its libraries in full (Alg. 5), and the uniform and prioritized agents (exponent 1, buffers of {}) \
              get exactly as many updates in that episode. Episodes end at B or after {} steps. The thesis does \
              not list its epsilons; ours are {:?}.",
-            DEFAULT_MEMORY.m_b, DEFAULT_MEMORY.n_v, cfg.buffer_capacity, cfg.max_steps, EPSILONS
+            cfg.learner.alpha,
+            cfg.learner.gamma,
+            DEFAULT_MEMORY.m_b,
+            DEFAULT_MEMORY.n_v,
+            worlds::buffer_capacity(&cfg),
+            cfg.max_steps,
+            EPSILONS
         );
         Ok(ReportSection {
             id: self.id().into(),

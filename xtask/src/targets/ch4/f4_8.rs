@@ -11,16 +11,13 @@
 use std::path::Path;
 use std::time::Instant;
 
-use evobot_sim::nav_grid::{NavFeatures, NavGrid};
-use replay::{
-    ExactState, Replay, ReplayBudget, StoredTransition, TransitionSequenceParams,
-    TransitionSequenceReplay,
-};
-use rl_core::prelude::*;
+use agents::stats::mean_sd;
+use agents::{AgentConfig, AgentError, EvalSchedule};
+use replay::ReplayOrder;
 use rl_core::seed::Seed;
 use serde::{Deserialize, Serialize};
 
-use super::nav::{Acted, DEFAULT_MEMORY, act, err, goal_status};
+use super::worlds::{self, DEFAULT_MEMORY, Memory};
 use crate::Error;
 use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
 use crate::reproduce::format::sig;
@@ -46,10 +43,28 @@ pub struct Cell {
     pub run: u32,
     /// m_b = m_t.
     pub length: usize,
-    /// Episodes timed.
-    pub episodes: u32,
-    /// Step limit per episode.
-    pub max_steps: u32,
+    /// The agent: every hyperparameter of the run.
+    pub agent: AgentConfig,
+}
+
+impl Cell {
+    /// Run `run` at length `length`: the ch. 4 learning rule, eps 0.1 on
+    /// the primary task, one transition-sequence learner of the secondary
+    /// task with m_b = m_t = `length` and the default n_v, no evaluation.
+    fn new(run: u32, length: usize, episodes: u32, max_steps: u32) -> Self {
+        let mut agent = AgentConfig::new(worlds::learner(), 0.1, episodes, max_steps);
+        agent.eval.schedule = EvalSchedule::At(vec![]);
+        agent.replay = vec![worlds::sequences(
+            "transition sequences",
+            Memory {
+                m_b: length,
+                m_t: length,
+                n_v: DEFAULT_MEMORY.n_v,
+            },
+            ReplayOrder::Forward,
+        )];
+        Cell { run, length, agent }
+    }
 }
 
 /// What a cell measured.
@@ -64,108 +79,22 @@ pub struct Timing {
     pub steps: f64,
 }
 
-fn run(c: &Cell, seed: Seed) -> Result<Timing, String> {
-    let env = NavGrid::thesis();
-    let layout = env.layout().clone();
-    let features = NavFeatures::new(&layout);
-    let (primary, secondary) = (layout.primary_task(), layout.secondary_task());
-    let actions = env.num_actions();
-    let mut world = TimeLimit::new(env, c.max_steps as usize).map_err(err)?;
-    let learner = QLearning::new(0.3, 0.9).map_err(err)?;
-    let behaviour = EpsilonGreedy::new(0.1).map_err(err)?;
-    let (mut env_rng, mut policy_rng, mut replay_rng) = (
-        seed.child("env").rng(),
-        seed.child("policy").rng(),
-        seed.child("replay").rng(),
-    );
-    let mut q_b = LinearQ::zeros(actions, features.dim()).map_err(err)?;
-    let mut q_t = q_b.clone();
-    let params =
-        TransitionSequenceParams::new(c.length, c.length, DEFAULT_MEMORY.n_v).map_err(err)?;
-    let mut ts = TransitionSequenceReplay::new(params, ExactState).map_err(err)?;
-    let index = |cell: &evobot_sim::nav_grid::Cell| layout.index(*cell);
-    let mut qv = vec![0.0; actions];
-    let (mut total_s, mut updates, mut steps) = (0.0, 0u64, 0u64);
-    for _ in 0..c.episodes {
-        let start = Instant::now();
-        let mut s = rl_core::eval::non_goal_start(&mut world, &primary, 10_000, &mut env_rng)
-            .map_err(err)?;
-        loop {
-            let Acted { x, a, step, x2 } = act(
-                &mut world,
-                &features,
-                &q_b,
-                &behaviour,
-                &mut qv,
-                &s,
-                &mut policy_rng,
-                &mut env_rng,
-            )?;
-            let tr = Transition {
-                state: &s,
-                action: a,
-                next_state: &step.state,
-                events: step.events,
-            };
-            let at_b = primary.is_goal(&step.state);
-            let b_status = goal_status(at_b, step.status);
-            let exp_b = Experience {
-                x: &x,
-                action: a,
-                reward: primary.reward(&tr),
-                x_next: &x2,
-                status: b_status,
-            };
-            learner
-                .update_weighted(&mut q_b, &exp_b, 1.0)
-                .map_err(err)?;
-            let r = secondary.reward(&tr);
-            let t_status = if secondary.is_goal(&step.state) {
-                EpisodeStatus::Terminated
-            } else if at_b || step.status.is_done() {
-                EpisodeStatus::Truncated
-            } else {
-                EpisodeStatus::Running
-            };
-            let exp_t = Experience {
-                x: &x,
-                action: a,
-                reward: r,
-                x_next: &x2,
-                status: t_status,
-            };
-            let td = learner
-                .update_weighted(&mut q_t, &exp_t, 1.0)
-                .map_err(err)?;
-            let t = StoredTransition::new(
-                index(&s),
-                x.clone(),
-                a,
-                r,
-                index(&step.state),
-                x2.clone(),
-                t_status,
-            )
-            .map_err(err)?;
-            ts.observe(t, td).map_err(err)?;
-            steps += 1;
-            s = step.state;
-            if at_b || step.status.is_done() {
-                break;
-            }
+fn run(c: &Cell, seed: Seed) -> Result<Timing, AgentError> {
+    worlds::with_navigation_run(&c.agent, seed, |mut run| {
+        let (mut total_s, mut updates, mut steps) = (0.0, 0u64, 0u64);
+        for _ in 0..c.agent.episodes {
+            let start = Instant::now();
+            let report = run.episode()?;
+            total_s += start.elapsed().as_secs_f64();
+            updates += report.replay_updates.iter().sum::<usize>() as u64;
+            steps += report.steps;
         }
-        ts.end_episode().map_err(err)?;
-        let report = ts
-            .replay(&mut q_t, &learner, ReplayBudget::Exhaust, &mut replay_rng)
-            .map_err(err)?;
-        updates += report.updates as u64;
-        total_s += start.elapsed().as_secs_f64();
-    }
-    let n = f64::from(c.episodes.max(1));
-    Ok(Timing {
-        mean_s: total_s / n,
-        updates: updates as f64 / n,
-        steps: steps as f64 / n,
+        let n = f64::from(c.agent.episodes.max(1));
+        Ok(Timing {
+            mean_s: total_s / n,
+            updates: updates as f64 / n,
+            steps: steps as f64 / n,
+        })
     })
 }
 
@@ -174,13 +103,6 @@ fn config(mode: Mode) -> (u32, u32) {
         Mode::Quick => (3, 100),
         Mode::Full => (30, 300),
     }
-}
-
-fn mean_sd(v: &[f64]) -> (f64, f64) {
-    let n = v.len().max(1) as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
-    (m, var.sqrt())
 }
 
 impl Target for ReplayTiming {
@@ -199,12 +121,7 @@ impl Target for ReplayTiming {
             for run in 0..runs {
                 cells.push(CellSpec::new(
                     format!("m={length}_run={run}"),
-                    &Cell {
-                        run,
-                        length,
-                        episodes,
-                        max_steps: 1000,
-                    },
+                    &Cell::new(run, length, episodes, 1000),
                 )?);
             }
         }

@@ -5,5 +5,4 @@
 pub mod f4_4;
 pub mod f4_5;
 pub mod f4_8;
-pub mod nav;
-pub mod primary;
+pub mod worlds;
