@@ -13,7 +13,7 @@ use super::{CellOutput, Mode, write_file};
 use crate::Error;
 
 /// Version of the cell file format; bump it when [`CellRecord`] changes.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 
 /// The content of a cell file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
