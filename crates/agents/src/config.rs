@@ -142,6 +142,58 @@ pub struct ReplayLearnerConfig {
     pub budget: BudgetRule,
 }
 
+impl ReplayLearnerConfig {
+    /// Transition-sequence replay with memory `(m_b, m_t, n_v)` replayed in
+    /// `order`, exhausting its libraries at each episode end (Alg. 5).
+    pub fn sequences(
+        name: impl Into<String>,
+        m_b: usize,
+        m_t: usize,
+        n_v: usize,
+        order: ReplayOrder,
+    ) -> Self {
+        ReplayLearnerConfig {
+            name: name.into(),
+            strategy: ReplayConfig::sequences(m_b, m_t, n_v, order),
+            budget: BudgetRule::Exhaust,
+        }
+    }
+
+    /// The four strategies the thesis compares (Fig. 4.4, 4.5, 4.7), in
+    /// this order: transition sequences with the default memory
+    /// (`m_b = m_t = 1000`, `n_v = 50`, the budget leader), uniform and
+    /// prioritized replay (exponent 1) over `capacity` transitions with the
+    /// leader's budget, and no replay.
+    ///
+    /// ```
+    /// use agents::{BudgetRule, ReplayLearnerConfig};
+    /// let s = ReplayLearnerConfig::compared_strategies(100_000);
+    /// let names: Vec<&str> = s.iter().map(|l| l.name.as_str()).collect();
+    /// assert_eq!(names, ["transition sequences", "uniform", "prioritized", "none"]);
+    /// assert_eq!(s[1].budget, BudgetRule::SameAs(0));
+    /// ```
+    pub fn compared_strategies(capacity: usize) -> Vec<Self> {
+        vec![
+            Self::sequences("transition sequences", 1000, 1000, 50, ReplayOrder::Forward),
+            ReplayLearnerConfig {
+                name: "uniform".into(),
+                strategy: ReplayConfig::uniform(capacity),
+                budget: BudgetRule::SameAs(0),
+            },
+            ReplayLearnerConfig {
+                name: "prioritized".into(),
+                strategy: ReplayConfig::prioritized(capacity),
+                budget: BudgetRule::SameAs(0),
+            },
+            ReplayLearnerConfig {
+                name: "none".into(),
+                strategy: ReplayConfig::None,
+                budget: BudgetRule::Updates(0),
+            },
+        ]
+    }
+}
+
 /// A replay strategy and its sizes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum ReplayConfig {
