@@ -208,7 +208,10 @@ fn candidates(v: &Value) -> Vec<Value> {
                 .filter(|&x| x != u)
                 .map(|x| serde_json::json!(x))
                 .collect(),
-            (None, Some(f)) => vec![serde_json::json!(f * 0.5 + 0.01), serde_json::json!(f * 2.0)],
+            (None, Some(f)) => vec![
+                serde_json::json!(f * 0.5 + 0.01),
+                serde_json::json!(f * 2.0),
+            ],
             _ => vec![],
         },
         _ => vec![],
@@ -249,8 +252,8 @@ fn changing_any_hyperparameter_recomputes_the_cell() {
         }) else {
             panic!("no valid change found for {path} = {old}");
         };
-        let outcome = run(&target(config), &options(dir.path(), 1))
-            .unwrap_or_else(|e| panic!("{path}: {e}"));
+        let outcome =
+            run(&target(config), &options(dir.path(), 1)).unwrap_or_else(|e| panic!("{path}: {e}"));
         assert_eq!(
             outcome.stats.stale,
             ["A0.1/run=0"],

@@ -562,7 +562,8 @@ mod tests {
     #[test]
     fn valid_configs_check_and_bad_values_are_typed_errors() {
         assert!(ch4().check().is_ok());
-        let bad: Vec<Box<dyn Fn(&mut AgentConfig)>> = vec![
+        type Change = Box<dyn Fn(&mut AgentConfig)>;
+        let bad: Vec<Change> = vec![
             Box::new(|c| c.learner.alpha = 0.0),
             Box::new(|c| c.learner.gamma = f64::NAN),
             Box::new(|c| c.learner.initial_value = f64::INFINITY),

@@ -16,6 +16,19 @@ use crate::value::LinearQ;
 use serde::{Deserialize, Serialize};
 
 /// One task with its value function and learner.
+///
+/// ```
+/// use rl_core::horde::Horde;
+/// use rl_core::learner::QLambdaParams;
+/// use rl_core::task::{GoalRewards, GoalTask};
+///
+/// let mut horde = Horde::new(2, 5)?;
+/// let i = horde.add(GoalTask::new(|s: &usize| *s == 4, GoalRewards::NAVIGATION), QLambdaParams::new(0.3, 0.9, 0.9)?)?;
+/// let demon = horde.demon(i)?;
+/// assert_eq!((demon.updates, demon.mean_abs_td_error()), (0, 0.0));
+/// assert_eq!(demon.q.weights(), &[0.0; 10]);
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Demon<T> {
     /// The task scored by this demon.
@@ -70,6 +83,33 @@ impl<T> Demon<T> {
 }
 
 /// The per-step input of [`Horde::observe`]: one behaviour transition.
+///
+/// ```
+/// use rl_core::env::{Environment, EpisodeStatus, Events};
+/// use rl_core::features::{FeatureMap, Tabular};
+/// use rl_core::horde::{BehaviourStep, Horde};
+/// use rl_core::learner::QLambdaParams;
+/// use rl_core::seed::Seed;
+/// use rl_core::task::{GoalRewards, GoalTask};
+/// use rl_core::time_limit::TimeLimit;
+/// use rl_core::toy::Corridor;
+///
+/// let f = Tabular::new(5)?;
+/// let mut horde = Horde::new(2, 5)?;
+/// horde.add(GoalTask::new(|s: &usize| *s == 4, GoalRewards::NAVIGATION), QLambdaParams::new(0.3, 0.9, 0.9)?)?;
+/// let mut env = TimeLimit::new(Corridor::new(5)?.with_start(0), 1)?;
+/// let mut rng = Seed::root(0).rng();
+/// let s = env.reset(&mut rng);
+/// let step = env.step(Corridor::RIGHT, &mut rng)?;
+/// assert_eq!(step.status, EpisodeStatus::Truncated); // the one-step limit
+/// horde.observe(&BehaviourStep {
+///     state: &s, x: &f.features(&s)?, action: Corridor::RIGHT,
+///     next_state: &step.state, x_next: &f.features(&step.state)?,
+///     events: step.events, status: step.status,
+/// })?;
+/// assert_eq!(horde.demon(0)?.last_td_error, -10.0); // a step that is not the goal
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 #[derive(Debug, Clone, Copy)]
 pub struct BehaviourStep<'a, S> {
     /// The state the action was taken in.
@@ -164,6 +204,23 @@ impl<T> Horde<T> {
     }
 
     /// Adds a task with given initial values (a prior); returns its index.
+    ///
+    /// ```
+    /// use rl_core::horde::Horde;
+    /// use rl_core::learner::QLambdaParams;
+    /// use rl_core::task::{GoalRewards, GoalTask};
+    /// use rl_core::value::LinearQ;
+    ///
+    /// let params = QLambdaParams::new(0.3, 0.9, 0.9)?;
+    /// let task = |g: usize| GoalTask::new(move |s: &usize| *s == g, GoalRewards::NAVIGATION);
+    /// let mut horde = Horde::new(2, 5)?;
+    /// let prior = LinearQ::from_weights(2, 5, vec![1.0; 10])?; // e.g. a discovered task's values
+    /// let i = horde.add_with_values(task(4), prior.clone(), params)?;
+    /// assert_eq!(horde.demon(i)?.q, prior);
+    /// // Values of another shape are refused.
+    /// assert!(horde.add_with_values(task(3), LinearQ::zeros(3, 5)?, params).is_err());
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn add_with_values(&mut self, task: T, q: LinearQ, params: QLambdaParams) -> Result<usize> {
         if q.num_actions() != self.num_actions || q.dim() != self.dim {
             return Err(crate::DimensionError {
@@ -206,6 +263,17 @@ impl<T> Horde<T> {
     }
 
     /// The demon at `index`.
+    ///
+    /// ```
+    /// use rl_core::horde::Horde;
+    /// use rl_core::learner::QLambdaParams;
+    /// use rl_core::task::{GoalRewards, GoalTask};
+    /// let mut horde = Horde::new(2, 5)?;
+    /// let i = horde.add(GoalTask::new(|s: &usize| *s == 4, GoalRewards::NAVIGATION), QLambdaParams::new(0.3, 0.9, 0.9)?)?;
+    /// assert_eq!(horde.demon(i)?.updates, 0);
+    /// assert!(horde.demon(i + 1).is_err()); // an error, not a panic
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn demon(&self, index: usize) -> Result<&Demon<T>> {
         self.demons.get(index).ok_or(RlError::InvalidTask {
             index,
@@ -222,12 +290,49 @@ impl<T> Horde<T> {
     /// an auxiliary task's goal as its cluster's centroid moves). The shape
     /// of each value function must not change; `observe` reports a
     /// dimension error if it does.
+    ///
+    /// ```
+    /// use rl_core::env::Transition;
+    /// use rl_core::horde::Horde;
+    /// use rl_core::learner::QLambdaParams;
+    /// use rl_core::task::{GoalRewards, Task};
+    ///
+    /// /// Reach cell `.0`: a task whose goal can move.
+    /// struct Reach(usize);
+    /// impl Task<usize> for Reach {
+    ///     fn reward(&self, t: &Transition<'_, usize>) -> f64 {
+    ///         GoalRewards::NAVIGATION.score(self.is_goal(t.next_state), t.events)
+    ///     }
+    ///     fn is_goal(&self, s: &usize) -> bool { *s == self.0 }
+    /// }
+    /// let mut horde = Horde::new(2, 5)?;
+    /// horde.add(Reach(3), QLambdaParams::new(0.3, 0.9, 0.9)?)?;
+    /// horde.demons_mut()[0].task.0 = 4; // the goal moved
+    /// assert!(horde.demon(0)?.task.is_goal(&4));
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn demons_mut(&mut self) -> &mut [Demon<T>] {
         &mut self.demons
     }
 
     /// Keeps only the demons for which `keep` returns `true`, in order
     /// (ch. 3's cap on the number of auxiliary tasks learned).
+    ///
+    /// ```
+    /// use rl_core::horde::Horde;
+    /// use rl_core::learner::QLambdaParams;
+    /// use rl_core::task::{GoalRewards, GoalTask, Task};
+    ///
+    /// let task = |g: usize| GoalTask::new(move |s: &usize| *s == g, GoalRewards::NAVIGATION);
+    /// let mut horde = Horde::new(2, 5)?;
+    /// for g in 0..5 {
+    ///     horde.add(task(g), QLambdaParams::new(0.3, 0.9, 0.9)?)?;
+    /// }
+    /// // Keep the tasks whose goal is an end of the corridor.
+    /// horde.retain(|d| d.task.is_goal(&0) || d.task.is_goal(&4));
+    /// assert_eq!(horde.len(), 2);
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
     pub fn retain(&mut self, keep: impl FnMut(&Demon<T>) -> bool) {
         self.demons.retain(keep);
     }

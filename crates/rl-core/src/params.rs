@@ -64,6 +64,15 @@ macro_rules! checked_f64 {
 
         impl $ty {
             #[doc = concat!("Checks that `value` lies in ", $range, ".")]
+            ///
+            /// ```
+            #[doc = concat!("use rl_core::params::", stringify!($ty), ";")]
+            #[doc = concat!("let p = ", stringify!($ty), "::new(0.5)?;")]
+            /// assert_eq!(p.get(), 0.5);
+            #[doc = concat!("assert!(", stringify!($ty), "::new(f64::NAN).is_err());")]
+            #[doc = concat!("assert!(", stringify!($ty), "::new(-1.0).is_err());")]
+            /// # Ok::<(), rl_core::ParamError>(())
+            /// ```
             pub fn new(value: f64) -> Result<Self, ParamError> {
                 check($name, $range, $lo, $hi, value).map(Self)
             }

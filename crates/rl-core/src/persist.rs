@@ -51,6 +51,27 @@ const CRC32: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
 ///
 /// `KIND` names the type in the file, so loading a file as the wrong model is
 /// a clear error; `SCHEMA` is bumped whenever the serialised form changes.
+///
+/// A model of your own (its `Deserialize` is where its invariants are
+/// checked):
+///
+/// ```
+/// use rl_core::persist::{self, Persist};
+/// use serde::{Deserialize, Serialize};
+///
+/// #[derive(Debug, PartialEq, Serialize, Deserialize)]
+/// struct Counts { visits: Vec<u64> }
+/// impl Persist for Counts {
+///     const KIND: &'static str = "my-crate/Counts";
+///     const SCHEMA: u16 = 1;
+/// }
+/// let c = Counts { visits: vec![3, 0, 7] };
+/// let bytes = persist::to_bytes(&c)?;
+/// assert_eq!(persist::from_bytes::<Counts>(&bytes)?, c);
+/// // Loading it as another kind of model is a clear error.
+/// assert!(persist::from_bytes::<rl_core::LinearQ>(&bytes).is_err());
+/// # Ok::<(), rl_core::PersistError>(())
+/// ```
 pub trait Persist: Serialize + DeserializeOwned {
     /// A stable name for the model type, such as `rl-core/LinearQ`.
     const KIND: &'static str;
@@ -88,6 +109,15 @@ fn bincode_config() -> bincode::config::Configuration {
 }
 
 /// Encodes `model` in the container format.
+///
+/// ```
+/// use rl_core::persist::{self, CONTAINER_VERSION, MAGIC};
+/// use rl_core::value::LinearQ;
+/// let bytes = persist::to_bytes(&LinearQ::zeros(2, 3)?)?;
+/// assert_eq!(&bytes[..8], &MAGIC);
+/// assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), CONTAINER_VERSION);
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 pub fn to_bytes<T: Persist>(model: &T) -> Result<Vec<u8>, PersistError> {
     let payload = bincode::serde::encode_to_vec(model, bincode_config())
         .map_err(|e| PersistError::Encode(e.to_string()))?;
@@ -144,6 +174,22 @@ impl<'a> Reader<'a> {
 
 /// Decodes a model from the container format, checking magic, version,
 /// length, checksum and kind, then the model's own invariants.
+///
+/// ```
+/// use rl_core::PersistError;
+/// use rl_core::learner::{QLambda, QLambdaParams};
+/// use rl_core::persist;
+/// use rl_core::value::LinearQ;
+///
+/// let q = LinearQ::zeros(2, 3)?;
+/// let learner = QLambda::new(QLambdaParams::new(0.3, 0.9, 0.9)?, &q);
+/// let bytes = persist::to_bytes(&learner)?;
+/// assert_eq!(persist::from_bytes::<QLambda>(&bytes)?, learner);
+/// let wrong = persist::from_bytes::<LinearQ>(&bytes).unwrap_err();
+/// assert!(matches!(wrong, PersistError::WrongKind { .. }));
+/// assert!(matches!(persist::from_bytes::<QLambda>(b"not a model"), Err(PersistError::BadMagic)));
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 pub fn from_bytes<T: Persist>(bytes: &[u8]) -> Result<T, PersistError> {
     let mut r = Reader { bytes, pos: 0 };
     if r.take(MAGIC.len()).map_err(|_| PersistError::BadMagic)? != MAGIC {
@@ -229,6 +275,21 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PersistError> {
 }
 
 /// Saves `model` to `path` atomically in the container format.
+///
+/// ```
+/// use rl_core::persist;
+/// use rl_core::value::LinearQ;
+///
+/// let dir = tempfile::tempdir()?;
+/// let path = dir.path().join("q.eerl");
+/// let q = LinearQ::from_weights(2, 1, vec![1.5, -2.0])?;
+/// persist::save(&path, &q)?;
+/// assert_eq!(persist::load::<LinearQ>(&path)?, q);
+/// // A missing file is an i/o error naming the path.
+/// let e = persist::load::<LinearQ>(dir.path().join("missing")).unwrap_err();
+/// assert!(e.to_string().contains("missing"));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn save<T: Persist>(path: impl AsRef<Path>, model: &T) -> Result<(), PersistError> {
     write_atomic(path.as_ref(), &to_bytes(model)?)
 }

@@ -13,6 +13,21 @@ use rand::{Rng, RngExt};
 /// corridor never terminates by itself: wrap it in a
 /// [`TimeLimit`](crate::time_limit::TimeLimit) or stop at a task's goal.
 /// `reset` starts at a uniformly random cell unless a fixed start is set.
+///
+/// ```
+/// use rl_core::env::{Environment, Events};
+/// use rl_core::seed::Seed;
+/// use rl_core::toy::Corridor;
+///
+/// let mut env = Corridor::new(3)?.with_start(1);
+/// let mut rng = Seed::root(0).rng();
+/// assert_eq!(env.reset(&mut rng), 1);
+/// assert_eq!(env.step(Corridor::RIGHT, &mut rng)?.state, 2);
+/// let blocked = env.step(Corridor::RIGHT, &mut rng)?; // the end wall
+/// assert_eq!((blocked.state, blocked.events), (2, Events::BUMP));
+/// assert!(env.step(2, &mut rng).is_err()); // only actions 0 and 1
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct Corridor {
     len: usize,
@@ -99,6 +114,22 @@ impl Environment for Corridor {
 /// A corridor whose last cell is an absorbing terminal state, with a slip:
 /// with probability `slip` the agent moves the other way. Used to test
 /// stochastic dynamics and environment-level termination.
+///
+/// ```
+/// use rl_core::env::{Environment, EpisodeStatus};
+/// use rl_core::params::Probability;
+/// use rl_core::seed::Seed;
+/// use rl_core::toy::SlipperyCorridor;
+///
+/// let mut env = SlipperyCorridor::new(4, Probability::new(0.2)?)?;
+/// let mut rng = Seed::root(0).rng();
+/// env.reset(&mut rng);
+/// // Moving right (slipping left now and then) ends in the last cell.
+/// while env.step(1, &mut rng)?.status != EpisodeStatus::Terminated {}
+/// assert_eq!(*env.state(), 3);
+/// assert!(env.step(1, &mut rng).is_err()); // ended: reset first
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct SlipperyCorridor {
     inner: Corridor,

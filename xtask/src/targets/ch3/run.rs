@@ -199,14 +199,14 @@ fn priors(
         without: [0; 3],
         with: [0; 3],
     };
-    for t in 0..TASKS.len() {
+    for (t, learned) in values.iter().enumerate() {
         let task = FeatureGoal {
             pattern: task_pattern(t),
             rewards: REWARDS,
             sensor: Fe,
         };
         for with in [false, true] {
-            let q = match (with, values[t]) {
+            let q = match (with, *learned) {
                 (true, Some(q)) => q.clone(),
                 _ => LinearQ::zeros(SensorWorld::ACTIONS, dim)?,
             };
