@@ -363,6 +363,16 @@ fn jobs_and_a_killed_and_resumed_run_give_identical_files() {
     );
     let status = worker_command(killed.path(), 2).status().expect("spawn");
     assert!(status.success(), "resumed worker failed");
+    let litter: Vec<_> = std::fs::read_dir(killed.path().join("cells/A0.1/quick"))
+        .expect("cells")
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .map(|e| e.file_name())
+        .collect();
+    assert!(
+        litter.is_empty(),
+        "temporaries left after the resume: {litter:?}"
+    );
 
     let a = snapshot(one.path());
     assert_eq!(

@@ -108,6 +108,45 @@ pub fn store(path: &Path, record: &CellRecord) -> Result<CellRecord, Error> {
     serde_json::from_slice(&bytes).map_err(|e| Error::json(what(), e))
 }
 
+/// Removes the temporary files that an atomic write leaves behind when its
+/// process is killed between creating and renaming them
+/// (`.<file>.<pid>.tmp`, see [`rl_core::persist::write_atomic`]) from
+/// `dir`, if the process that wrote them no longer runs. A temporary of a
+/// live process (another run writing the same directory) is left alone;
+/// where liveness cannot be told (no `/proc`), nothing is removed. Returns
+/// the number removed; a missing directory holds none.
+pub fn sweep_temporaries(dir: &Path) -> Result<usize, Error> {
+    let proc_fs = Path::new("/proc/self").exists();
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
+        Err(e) => return Err(Error::io(dir, e)),
+    };
+    let mut removed = 0;
+    for entry in entries {
+        let entry = entry.map_err(|e| Error::io(dir, e))?;
+        let name = entry.file_name();
+        let Some(pid) = temporary_pid(&name.to_string_lossy()) else {
+            continue;
+        };
+        if proc_fs && !Path::new("/proc").join(pid.to_string()).exists() {
+            let path = entry.path();
+            std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
+/// The writer's pid if `name` is an atomic writer's temporary
+/// `.<file>.<pid>.tmp`.
+fn temporary_pid(name: &str) -> Option<u32> {
+    let rest = name.strip_prefix('.')?.strip_suffix(".tmp")?;
+    let (file, pid) = rest.rsplit_once('.')?;
+    (!file.is_empty()).then_some(())?;
+    pid.parse().ok()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -124,6 +163,42 @@ mod tests {
             config: json!({"a": 0.1, "b": [1, 2]}),
             output,
         }
+    }
+
+    #[test]
+    fn temporaries_of_dead_writers_are_swept_and_the_rest_kept() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let own = std::process::id();
+        let names = [
+            ".c=1.json.4000000000.tmp".to_string(), // no such process
+            format!(".c=2.json.{own}.tmp"),         // a live writer
+            "c=3.json".to_string(),
+            ".hidden".to_string(),
+            ".x.notapid.tmp".to_string(),
+        ];
+        for n in &names {
+            std::fs::write(dir.path().join(n), b"x").expect("write");
+        }
+        let removed = sweep_temporaries(dir.path()).expect("sweep");
+        let mut left: Vec<String> = std::fs::read_dir(dir.path())
+            .expect("read_dir")
+            .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        if Path::new("/proc/self").exists() {
+            assert_eq!(removed, 1);
+            assert!(!left.contains(&names[0]));
+        } else {
+            assert_eq!(removed, 0);
+        }
+        assert!(left.contains(&names[1]) && left.contains(&names[2]));
+        assert_eq!(
+            sweep_temporaries(&dir.path().join("missing")).expect("missing"),
+            0
+        );
+        assert_eq!(temporary_pid(".c=1.json.12.tmp"), Some(12));
+        assert_eq!(temporary_pid("c=1.json.12.tmp"), None);
+        assert_eq!(temporary_pid("..12.tmp"), None);
     }
 
     #[test]

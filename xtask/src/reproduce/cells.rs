@@ -105,6 +105,15 @@ pub fn run(
     let mut stats = RunStats::default();
     let mut slots: Vec<Option<CellRecord>> = Vec::with_capacity(plan.len());
     let mut todo = Vec::new();
+    // A run killed mid-write leaves its writer's temporaries behind.
+    let mut swept = std::collections::BTreeSet::new();
+    for cell in plan {
+        if let Some(dir) = cell.path.parent()
+            && swept.insert(dir)
+        {
+            cache::sweep_temporaries(dir)?;
+        }
+    }
     for (i, cell) in plan.iter().enumerate() {
         let name = format!("{}/{}", cell.record.target, cell.record.cell);
         match cache::lookup(&cell.path, &cell.record) {
