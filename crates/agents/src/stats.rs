@@ -1,5 +1,6 @@
 //! The statistics the reports use, defined once: mean, sample standard
-//! deviation, standard error, quantiles and window means.
+//! deviation, standard error, quantiles, window means, extremes and
+//! least-squares lines.
 //!
 //! Empty inputs give 0 (a report of no runs shows 0, not NaN, and JSON
 //! cannot hold NaN); spreads of fewer than two values are 0.
@@ -114,6 +115,95 @@ fn window_len(len: usize, share: f64) -> usize {
 pub fn mean_curve(runs: &[Vec<f64>]) -> Vec<f64> {
     let len = runs.iter().map(Vec::len).min().unwrap_or(0);
     (0..len).map(|k| mean(runs.iter().map(|r| r[k]))).collect()
+}
+
+/// The smallest and the largest of `values`, ignoring NaNs; `(0, 0)` for
+/// none.
+///
+/// ```
+/// assert_eq!(agents::stats::min_max([2.0, -1.0, 5.0]), (-1.0, 5.0));
+/// assert_eq!(agents::stats::min_max([]), (0.0, 0.0));
+/// ```
+pub fn min_max(values: impl IntoIterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .into_iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    if lo > hi { (0.0, 0.0) } else { (lo, hi) }
+}
+
+/// The largest minus the smallest of `values`, ignoring NaNs (0 for none).
+///
+/// ```
+/// assert_eq!(agents::stats::range([2.0, -1.0, 5.0]), 6.0);
+/// assert_eq!(agents::stats::range([4.0]), 0.0);
+/// ```
+pub fn range(values: impl IntoIterator<Item = f64>) -> f64 {
+    let (lo, hi) = min_max(values);
+    hi - lo
+}
+
+/// A least-squares line `y = intercept + slope x`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinearFit {
+    /// The value at `x = 0`.
+    pub intercept: f64,
+    /// The increase of `y` per unit of `x`.
+    pub slope: f64,
+    /// The coefficient of determination `1 - SS_res / SS_tot` (0 if the
+    /// points' `y` are all equal).
+    pub r_squared: f64,
+}
+
+impl LinearFit {
+    /// The line's value at `x`.
+    pub fn at(&self, x: f64) -> f64 {
+        self.intercept + self.slope * x
+    }
+}
+
+/// The least-squares line through `points` `(x, y)`. With fewer than two
+/// distinct `x` it is flat: slope 0 through the mean `y` (0 for none), R^2 0.
+///
+/// ```
+/// let fit = agents::stats::linear_fit(&[(0.0, 1.0), (1.0, 3.0), (2.0, 5.0)]);
+/// assert_eq!((fit.intercept, fit.slope, fit.r_squared), (1.0, 2.0, 1.0));
+/// assert_eq!(fit.at(3.0), 7.0);
+/// assert_eq!(agents::stats::linear_fit(&[(1.0, 4.0)]).slope, 0.0);
+/// ```
+pub fn linear_fit(points: &[(f64, f64)]) -> LinearFit {
+    let n = points.len() as f64;
+    let (sx, sy) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
+    let (mx, my) = (sx / n, sy / n);
+    let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    if sxx.is_nan() || sxx <= 0.0 {
+        return LinearFit {
+            intercept: mean(points.iter().map(|p| p.1)),
+            slope: 0.0,
+            r_squared: 0.0,
+        };
+    }
+    let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let slope = sxy / sxx;
+    let intercept = my - slope * mx;
+    let ss_res: f64 = points
+        .iter()
+        .map(|p| (p.1 - (intercept + slope * p.0)).powi(2))
+        .sum();
+    let ss_tot: f64 = points.iter().map(|p| (p.1 - my).powi(2)).sum();
+    let r_squared = if ss_tot > 0.0 {
+        1.0 - ss_res / ss_tot
+    } else {
+        0.0
+    };
+    LinearFit {
+        intercept,
+        slope,
+        r_squared,
+    }
 }
 
 #[cfg(test)]
