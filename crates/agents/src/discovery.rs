@@ -6,6 +6,8 @@
 //! evaluations of chosen tasks, divergence).
 
 use cluster::ClusterError;
+pub use cluster::sensing::{FeatureGoal, Sensor};
+
 use cluster::discovery::{AuxiliaryTaskDiscovery, SensedStep};
 use cluster::pattern::FeaturePattern;
 use rl_core::RlError;
@@ -22,45 +24,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{AgentConfig, CheckedConfig};
 use crate::error::{AgentError, ConfigError, Result};
-
-/// Reads the environment-feature vector `F_e` (what Algorithm 1
-/// clusters) off a world state.
-///
-/// ```
-/// use agents::discovery::Sensor;
-/// struct Fe;
-/// impl Sensor<[f64; 2]> for Fe {
-///     fn sense<'s>(&self, s: &'s [f64; 2]) -> &'s [f64] { s }
-/// }
-/// assert_eq!(Fe.sense(&[1.0, 0.0]), &[1.0, 0.0]);
-/// ```
-pub trait Sensor<S> {
-    /// `F_e` of `state`.
-    fn sense<'s>(&self, state: &'s S) -> &'s [f64];
-}
-
-/// A task over world states: reach a state whose sensed features match
-/// `pattern` (an auxiliary task's goal `F_e == phi`, or the primary task's
-/// `psi`), scored by `rewards`.
-#[derive(Debug, Clone)]
-pub struct FeatureGoal<Se> {
-    /// The goal pattern.
-    pub pattern: FeaturePattern,
-    /// Goal, bump and step rewards.
-    pub rewards: GoalRewards,
-    /// How a state is sensed.
-    pub sensor: Se,
-}
-
-impl<S, Se: Sensor<S>> Task<S> for FeatureGoal<Se> {
-    fn reward(&self, t: &Transition<'_, S>) -> f64 {
-        self.rewards.score(self.is_goal(t.next_state), t.events)
-    }
-
-    fn is_goal(&self, s: &S) -> bool {
-        self.pattern.matches(self.sensor.sense(s))
-    }
-}
 
 /// Returns of the reported tasks after `episode` learning episodes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -305,7 +268,10 @@ where
         Ok((out, run))
     }
 
-    /// The learned values of each reported task (`None`: not discovered).
+    /// The learned values of each reported task (`None`: not discovered):
+    /// the primary demon, then the discovered cluster whose rounded
+    /// centroid is each other pattern
+    /// ([`AuxiliaryTaskDiscovery::task_for_pattern`]).
     pub fn reported_values(&self) -> Vec<Option<&LinearQ>> {
         self.world
             .reported
@@ -315,21 +281,10 @@ where
                 if t == 0 {
                     Some(&self.agent.primary().q)
                 } else {
-                    self.find_task(p)
+                    self.agent.task_for_pattern(p)
                 }
             })
             .collect()
-    }
-
-    /// The demon of the cluster whose rounded centroid is `pattern` (the
-    /// most populous, ties to the older cluster), if discovered.
-    fn find_task(&self, pattern: &FeaturePattern) -> Option<&LinearQ> {
-        let clusters = self.agent.clustering().clusters();
-        (0..clusters.len())
-            .filter(|&c| FeaturePattern::rounded(clusters[c].mean()) == *pattern)
-            .filter(|&c| self.agent.prior(c).is_some())
-            .max_by_key(|&c| (clusters[c].members(), std::cmp::Reverse(c)))
-            .and_then(|c| self.agent.prior(c))
     }
 
     /// The reported task `t` as a task over world states.

@@ -27,6 +27,7 @@
 use cluster::adaptive::{AdaptiveClustering, ClusterParams};
 use cluster::discovery::{AuxiliaryTaskDiscovery, DiscoveryParams, GoalRule, SensedStep};
 use cluster::pattern::{FeaturePattern, Want};
+use cluster::sensing::{FeatureGoal, Sensor};
 use evobot_sim::sensor_world::{SensorFeatures, SensorState, SensorWorld};
 use rl_core::eval::non_goal_start;
 use rl_core::prelude::*;
@@ -35,28 +36,23 @@ const EPISODES: usize = 1000;
 const MAX_STEPS: usize = 2000;
 const REWARDS: GoalRewards = GoalRewards::NAVIGATION;
 
-/// A task over world states: reach a state whose sensed environment
-/// features match a pattern. Used to evaluate a discovered task's values
-/// in the world itself.
-struct FeatureGoal(FeaturePattern);
+/// `F_e`, the sensor world's environment features.
+#[derive(Debug, Clone, Copy)]
+struct Fe;
 
-impl Task<SensorState> for FeatureGoal {
-    fn reward(&self, t: &Transition<'_, SensorState>) -> f64 {
-        REWARDS.score(self.is_goal(t.next_state), t.events)
-    }
-    fn is_goal(&self, s: &SensorState) -> bool {
-        self.0.matches(&s.fe)
+impl Sensor<SensorState> for Fe {
+    fn sense<'s>(&self, s: &'s SensorState) -> &'s [f64] {
+        &s.fe
     }
 }
 
-/// The most populous cluster whose rounded centroid is `pattern`, if it has
-/// a task.
-fn cluster_of(agent: &AuxiliaryTaskDiscovery, pattern: &FeaturePattern) -> Option<usize> {
-    let clusters = agent.clustering().clusters();
-    (0..clusters.len())
-        .filter(|&c| FeaturePattern::rounded(clusters[c].mean()) == *pattern)
-        .filter(|&c| agent.prior(c).is_some())
-        .max_by_key(|&c| clusters[c].members())
+/// The task "reach a state whose `F_e` matches `pattern`".
+fn goal(pattern: FeaturePattern) -> FeatureGoal<Fe> {
+    FeatureGoal {
+        pattern,
+        rewards: REWARDS,
+        sensor: Fe,
+    }
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -75,7 +71,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Want::DontCare,
         Want::On,
     ]);
-    let primary = FeatureGoal(psi.clone());
+    let primary = goal(psi.clone());
     let params = DiscoveryParams {
         clustering: ClusterParams::new(1.0, 0.1)?,
         // Q(lambda) with alpha split over the 2-6 active features, so one
@@ -172,13 +168,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ("rough", [Want::Off, Want::Off, Want::On, Want::Off]),
     ] {
         let pattern = FeaturePattern::new(wants.to_vec());
-        let Some(c) = cluster_of(&agent, &pattern) else {
+        let Some(c) = agent.cluster_for_pattern(&pattern) else {
             println!("{name:>10} {pattern}  not discovered");
             ok = false;
             continue;
         };
         let prior = agent.prior(c).ok_or("discovered task without values")?;
-        let task = FeatureGoal(pattern.clone());
+        let task = goal(pattern.clone());
         let g = |q: &LinearQ| -> Result<f64, RlError> {
             // The same stream for both, so both start from the same places.
             let mut rng = seed.child("eval").child(name).rng();

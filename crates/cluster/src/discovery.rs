@@ -369,6 +369,46 @@ impl AuxiliaryTaskDiscovery {
         self.auxiliary(cluster).map(|d| &d.q)
     }
 
+    /// The cluster whose rounded centroid is `pattern` and that has a task:
+    /// the most populous if several, ties to the older cluster.
+    ///
+    /// ```
+    /// use cluster::adaptive::ClusterParams;
+    /// use cluster::discovery::{AuxiliaryTaskDiscovery, DiscoveryParams, GoalRule};
+    /// use cluster::pattern::{FeaturePattern, Want};
+    /// use rl_core::prelude::*;
+    ///
+    /// let params = DiscoveryParams {
+    ///     clustering: ClusterParams::new(1.0, 0.1)?,
+    ///     learning: QLambdaParams::new(0.3, 0.9, 0.9)?,
+    ///     rewards: GoalRewards::NAVIGATION,
+    ///     goal_rule: GoalRule::RoundedCentroid,
+    ///     max_auxiliary: None,
+    /// };
+    /// let psi = FeaturePattern::new(vec![Want::DontCare, Want::On]);
+    /// let agent = AuxiliaryTaskDiscovery::new(psi, 2, 4, params, &[1.0, 0.0])?;
+    /// let light = FeaturePattern::new(vec![Want::On, Want::Off]);
+    /// assert_eq!(agent.cluster_for_pattern(&light), Some(0));
+    /// assert!(agent.task_for_pattern(&light).is_some());
+    /// assert!(agent.task_for_pattern(&FeaturePattern::new(vec![Want::Off, Want::On])).is_none());
+    /// # Ok::<(), cluster::ClusterError>(())
+    /// ```
+    pub fn cluster_for_pattern(&self, pattern: &FeaturePattern) -> Option<usize> {
+        let clusters = self.clustering.clusters();
+        (0..clusters.len())
+            .filter(|&c| FeaturePattern::rounded(clusters[c].mean()) == *pattern)
+            .filter(|&c| self.prior(c).is_some())
+            .max_by_key(|&c| (clusters[c].members(), std::cmp::Reverse(c)))
+    }
+
+    /// The values learned for the cluster of
+    /// [`cluster_for_pattern`](Self::cluster_for_pattern), if discovered:
+    /// a prior for the task "reach `pattern`".
+    pub fn task_for_pattern(&self, pattern: &FeaturePattern) -> Option<&LinearQ> {
+        self.cluster_for_pattern(pattern)
+            .and_then(|c| self.prior(c))
+    }
+
     /// Algorithm 1's state: clusters, their statistics and sizes, and the
     /// assignment history if recording is on.
     pub fn clustering(&self) -> &AdaptiveClustering {

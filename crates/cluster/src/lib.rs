@@ -11,15 +11,20 @@
 //! - [`discovery`]: Algorithm 2, auxiliary tasks discovered by clustering
 //!   and learned off policy in an `rl_core` Horde beside the primary task,
 //!   with an optional cap by lowest mean |TD error| (section 3.5).
+//! - [`sensing`]: tasks over world states defined by a sensed pattern, to
+//!   evaluate and reuse discovered tasks in the world.
 
 pub mod adaptive;
 pub mod discovery;
 pub mod error;
 pub mod pattern;
+pub mod sensing;
 
 pub use adaptive::{AdaptiveClustering, Assignment, Cluster, ClusterParams};
 pub use discovery::{
-    AuxiliaryTaskDiscovery, DiscoveredTask, DiscoveryParams, GoalRule, Sensed, SensedStep,
+    AuxiliaryTaskDiscovery, DiscoveredTask, DiscoveryParams, DiscoveryStep, GoalRule, Sensed,
+    SensedStep,
 };
 pub use error::{ClusterError, Result};
 pub use pattern::{FeaturePattern, Want};
+pub use sensing::{FeatureGoal, Sensor};
