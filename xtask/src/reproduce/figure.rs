@@ -8,6 +8,7 @@ use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
 
+use super::report::FigureRef;
 use super::write_file;
 use crate::Error;
 
@@ -79,6 +80,39 @@ pub struct Series {
     pub colour: Colour,
 }
 
+impl Series {
+    /// A solid line through `points`.
+    pub fn line(
+        label: impl Into<String>,
+        points: impl IntoIterator<Item = (f64, f64)>,
+        colour: Colour,
+    ) -> Self {
+        Series {
+            label: label.into(),
+            points: points.into_iter().collect(),
+            style: Style::Line,
+            colour,
+        }
+    }
+
+    /// Open circles at `points`.
+    pub fn markers(
+        label: impl Into<String>,
+        points: impl IntoIterator<Item = (f64, f64)>,
+        colour: Colour,
+    ) -> Self {
+        Series {
+            style: Style::Markers,
+            ..Series::line(label, points, colour)
+        }
+    }
+}
+
+/// The points `(xs[i], ys[i])`, as many as the shorter of the two has.
+pub fn xy<'a>(xs: &'a [f64], ys: &'a [f64]) -> impl Iterator<Item = (f64, f64)> + 'a {
+    xs.iter().copied().zip(ys.iter().copied())
+}
+
 /// One panel: axes, labels and curves.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinePlot {
@@ -96,6 +130,64 @@ pub struct LinePlot {
     pub legend: Legend,
     /// The curves.
     pub series: Vec<Series>,
+}
+
+impl LinePlot {
+    /// A panel of `series` with a linear x axis, a y axis fitted to the
+    /// data and the legend in the lower right corner.
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+        series: Vec<Series>,
+    ) -> Self {
+        LinePlot {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            log_x: false,
+            y_from_zero: false,
+            legend: Legend::LowerRight,
+            series,
+        }
+    }
+
+    /// The same panel with its y axis starting at zero.
+    pub fn starting_at_zero(self) -> Self {
+        LinePlot {
+            y_from_zero: true,
+            ..self
+        }
+    }
+
+    /// The same panel with a logarithmic x axis.
+    pub fn logarithmic_x(self) -> Self {
+        LinePlot {
+            log_x: true,
+            ..self
+        }
+    }
+
+    /// The same panel with its legend at `legend`.
+    pub fn legend_at(self, legend: Legend) -> Self {
+        LinePlot { legend, ..self }
+    }
+}
+
+/// Draws `panels` side by side into `<dir>/<file>` (see [`write_svg`]) and
+/// returns the report's entry for the figure.
+pub fn write_figure(
+    dir: &Path,
+    file: &str,
+    caption: impl Into<String>,
+    panels: &[LinePlot],
+    panel_size: (u32, u32),
+) -> Result<FigureRef, Error> {
+    write_svg(&dir.join(file), panels, panel_size)?;
+    Ok(FigureRef {
+        file: file.to_string(),
+        caption: caption.into(),
+    })
 }
 
 /// Draws `panels` side by side into `path` (an SVG file, written

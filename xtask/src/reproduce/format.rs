@@ -31,6 +31,16 @@ pub fn percent(x: f64, digits: usize) -> String {
     format!("{} %", sig(100.0 * x, digits))
 }
 
+/// Each of `values` with `digits` significant digits (see [`sig`]), joined
+/// by `separator`, e.g. `1.00 / 2.50`.
+pub fn sig_list(values: &[f64], digits: usize, separator: &str) -> String {
+    values
+        .iter()
+        .map(|&x| sig(x, digits))
+        .collect::<Vec<_>>()
+        .join(separator)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -46,5 +56,7 @@ mod tests {
         assert_eq!(sig(-2.5, 2), "-2.5");
         assert_eq!(sci(0.001001, 3), "1.00e-3");
         assert_eq!(percent(0.00931, 2), "0.93 %");
+        assert_eq!(sig_list(&[1.0, 2.5], 3, " / "), "1.00 / 2.50");
+        assert_eq!(sig_list(&[], 3, ", "), "");
     }
 }

@@ -79,10 +79,10 @@ pub struct MdTable {
 
 impl MdTable {
     /// An empty table with these column headers.
-    pub fn new(caption: impl Into<String>, header: &[&str]) -> Self {
+    pub fn new(caption: impl Into<String>, header: &[impl AsRef<str>]) -> Self {
         MdTable {
             caption: caption.into(),
-            header: header.iter().map(|h| h.to_string()).collect(),
+            header: header.iter().map(|h| h.as_ref().to_string()).collect(),
             rows: Vec::new(),
         }
     }
@@ -106,6 +106,15 @@ impl MdTable {
             md.push_str(&line(row));
         }
         md.push('\n');
+    }
+}
+
+/// The [`Error::Report`] of target `target` for `message`, as a closure for
+/// `map_err`.
+pub fn report_error(target: &str) -> impl Fn(String) -> Error + '_ {
+    move |message| Error::Report {
+        target: target.to_string(),
+        message,
     }
 }
 

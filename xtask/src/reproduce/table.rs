@@ -37,6 +37,41 @@ impl Table {
         })
     }
 
+    /// A table from columns with owned names, as a target collects them
+    /// (see [`Table::from_columns`]).
+    pub fn from_named_columns(columns: &[(String, Vec<f64>)]) -> Result<Self, String> {
+        let columns: Vec<(&str, &[f64])> = columns
+            .iter()
+            .map(|(name, values)| (name.as_str(), values.as_slice()))
+            .collect();
+        Self::from_columns(&columns)
+    }
+
+    /// A table from rows as long as `columns`.
+    ///
+    /// Fails if a row has another length.
+    pub fn from_rows(
+        columns: &[&str],
+        rows: impl IntoIterator<Item = Vec<f64>>,
+    ) -> Result<Self, String> {
+        let rows: Vec<Vec<f64>> = rows.into_iter().collect();
+        if let Some((i, row)) = rows
+            .iter()
+            .enumerate()
+            .find(|(_, row)| row.len() != columns.len())
+        {
+            return Err(format!(
+                "row {i} has {} values, expected {}",
+                row.len(),
+                columns.len()
+            ));
+        }
+        Ok(Table {
+            columns: columns.iter().map(|n| n.to_string()).collect(),
+            rows,
+        })
+    }
+
     /// The table as CSV: a header line, then one line per row. Numbers use
     /// Rust's shortest round-trip formatting.
     pub fn to_csv(&self) -> String {
@@ -87,5 +122,18 @@ mod tests {
     #[test]
     fn ragged_columns_are_rejected() {
         assert!(Table::from_columns(&[("a", &[1.0]), ("b", &[])]).is_err());
+        assert!(Table::from_rows(&["a", "b"], [vec![1.0, 2.0], vec![3.0]]).is_err());
+    }
+
+    #[test]
+    fn rows_and_named_columns_give_the_same_table() {
+        let by_columns = Table::from_columns(&[("n", &[1.0, 2.0]), ("e", &[0.1, 0.2])]);
+        let by_rows = Table::from_rows(&["n", "e"], [vec![1.0, 0.1], vec![2.0, 0.2]]);
+        let named = Table::from_named_columns(&[
+            ("n".to_string(), vec![1.0, 2.0]),
+            ("e".to_string(), vec![0.1, 0.2]),
+        ]);
+        assert_eq!(by_columns, by_rows);
+        assert_eq!(by_columns, named);
     }
 }

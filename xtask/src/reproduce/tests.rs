@@ -121,7 +121,7 @@ fn options(out: &Path, jobs: usize) -> Options {
 /// tested in their own modules (running them here would repeat minutes of
 /// learning runs in every harness test).
 fn harness_registry() -> Vec<Box<dyn Target>> {
-    vec![Box::new(targets::f5_2::SomGrowthBound)]
+    vec![Box::new(targets::ch5::f5_2::SomGrowthBound)]
 }
 
 fn registry_with_noise() -> Vec<Box<dyn Target>> {

@@ -1,9 +1,11 @@
 //! The registry of reproduction targets (DESIGN.md, section 6), one module
-//! per target, named after its id.
+//! per target, named after its id, in a module per chapter; what they share
+//! is in [`common`].
 
 pub mod ch3;
 pub mod ch4;
-pub mod f5_2;
+pub mod ch5;
+pub mod common;
 
 use crate::reproduce::Target;
 
@@ -17,7 +19,7 @@ pub fn registry() -> Vec<Box<dyn Target>> {
         Box::new(ch4::f4_4::MOUNTAIN_CAR),
         Box::new(ch4::f4_5::PrimaryReplay),
         Box::new(ch4::f4_8::ReplayTiming),
-        Box::new(f5_2::SomGrowthBound),
+        Box::new(ch5::f5_2::SomGrowthBound),
     ]
 }
 

@@ -3,26 +3,21 @@
 //! steps to goal with and without the priors learned off policy (Fig. 3.6).
 //! Run with and without the Watkins cut, which the thesis does not specify.
 
-// The tables here are indexed by (trace rule, eps, episode, task) at once;
-// index loops say that more plainly than nested zips.
-#![allow(clippy::needless_range_loop)]
-
 use std::path::Path;
 
+use agents::AgentError;
+use agents::discovery::{Divergence, EvalPoint};
+use agents::stats::{mean, std_error};
 use rl_core::seed::Seed;
 use serde::{Deserialize, Serialize};
 
-use agents::discovery::{Divergence, EvalPoint};
-use agents::stats::{mean, std_error};
-
 use super::run::{self, PriorsResult, RunConfig, TASKS};
 use crate::Error;
-use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
-use crate::reproduce::format::sig;
-use crate::reproduce::report::Claim;
+use crate::reproduce::figure::{Colour, Legend, LinePlot, Series, Style, write_figure};
+use crate::reproduce::format::{sig, sig_list};
 use crate::reproduce::table::Table;
-use crate::reproduce::target::{cell_error, from_json, to_json};
-use crate::reproduce::{CellOutput, CellSpec, FigureRef, MdTable, Mode, ReportSection, Target};
+use crate::reproduce::{Claim, FigureRef, MdTable, Mode, ReportSection};
+use crate::targets::common::{Done, Experiment, RunCell, by_mode, runs_at, write_series};
 
 /// Exploration parameters of Table 3.2.
 pub const EPSILONS: [f64; 3] = [0.1, 0.5, 0.9];
@@ -50,29 +45,53 @@ pub const THESIS: [[[f64; 3]; 4]; 3] = [
     ],
 ];
 
+/// (runs, episodes) per eps and trace rule.
 fn scale(mode: Mode) -> (u32, u32) {
-    match mode {
-        Mode::Quick => (4, 300),
-        Mode::Full => (30, 1000),
-    }
+    by_mode(mode, (4, 300), (30, 1000))
+}
+
+/// The episodes of Table 3.2 that a run of `episodes` episodes reaches.
+fn evaluated_episodes(episodes: u32) -> Vec<u32> {
+    EPISODES
+        .iter()
+        .copied()
+        .filter(|&e| e <= episodes)
+        .collect()
+}
+
+/// The trace rules compared, as indices: 0 without, 1 with the Watkins cut.
+const RULES: [usize; 2] = [0, 1];
+
+/// A trace rule's name in ids and file names.
+fn rule_id(w: usize) -> &'static str {
+    if w == 1 { "watkins" } else { "nocut" }
+}
+
+/// A trace rule's name in the report's text.
+fn rule_name(w: usize) -> &'static str {
+    if w == 1 { "Watkins cut" } else { "no cut" }
+}
+
+/// Mean of `values` (0 for none).
+fn mean_of(values: &[f64]) -> f64 {
+    mean(values.iter().copied())
 }
 
 /// The T3.2 + F3.6 target.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct TaskReturns;
 
-/// One cell.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Cell {
+/// A point of the grid: the behaviour's exploration and the trace rule.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Point {
     /// Behaviour exploration.
     pub epsilon: f64,
     /// Watkins cut.
     pub watkins: bool,
-    /// Run index.
-    pub run: u32,
-    /// The run.
-    pub config: RunConfig,
 }
+
+/// One cell: a run at one point of the grid.
+pub type Cell = RunCell<RunConfig, Point>;
 
 /// What a cell keeps.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -87,10 +106,87 @@ pub struct Output {
     pub diverged: Option<Divergence>,
 }
 
+impl Experiment for TaskReturns {
+    type Cell = Cell;
+    type Output = Output;
+    type RunError = AgentError;
+
+    fn id(&self) -> &'static str {
+        "T3.2"
+    }
+
+    fn title(&self) -> &'static str {
+        "returns of the primary, light and rough tasks (Table 3.2) and initial steps to goal with and without priors (Fig. 3.6)"
+    }
+
+    fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
+        let (runs, episodes) = scale(mode);
+        let points = [false, true].into_iter().flat_map(|watkins| {
+            EPSILONS
+                .iter()
+                .map(move |&epsilon| Point { epsilon, watkins })
+        });
+        points
+            .flat_map(|p| {
+                let id = format!("{}_eps={}", rule_id(usize::from(p.watkins)), p.epsilon);
+                runs_at(id, runs, p, move |_| {
+                    let mut config = RunConfig::new(1.0, 0.1, p.epsilon, episodes, p.watkins)
+                        .evaluated(evaluated_episodes(episodes), 100, 100);
+                    config.priors = true;
+                    config
+                })
+            })
+            .collect()
+    }
+
+    fn run(&self, cell: &Cell, seed: Seed) -> Result<Output, AgentError> {
+        let out = run::run(&cell.config, seed)?;
+        Ok(Output {
+            evals: out.run.evals,
+            priors: out.priors,
+            clusters: out.run.clusters.last().copied().unwrap_or(0),
+            diverged: out.run.diverged,
+        })
+    }
+
+    fn section(&self, mode: Mode, done: &[Done<Self>], dir: &Path) -> Result<ReportSection, Error> {
+        let (runs, episodes) = scale(mode);
+        let col = Collected::collect(done, evaluated_episodes(episodes), runs);
+        let mut files = col.write_returns(self.id(), dir)?;
+        files.extend(col.write_priors(self.id(), dir)?);
+        Ok(ReportSection {
+            id: self.id().into(),
+            title: self.title().into(),
+            computed: col.computed(),
+            runs: format!(
+                "{runs} runs x {episodes} episodes for each eps and trace rule (thesis: 30 runs x 1000 episodes)"
+            ),
+            comparison: col.comparison(episodes),
+            tables: vec![
+                col.diverged_table(),
+                col.watkins_table(),
+                col.priors_table(),
+            ],
+            claims: RULES
+                .iter()
+                .flat_map(|&w| col.return_claims(w))
+                .chain(RULES.iter().map(|&w| col.priors_claim(w)))
+                .collect(),
+            figures: col.write_figures(dir)?,
+            files,
+        })
+    }
+}
+
 /// Initial steps to goal over runs: (without priors, with priors).
 type StepsPair = (Vec<f64>, Vec<f64>);
 
+/// The runs' measurements, grouped by trace rule, eps, episode and task.
 struct Collected {
+    /// The episodes evaluated.
+    eval_eps: Vec<u32>,
+    /// Runs per eps and trace rule.
+    runs: u32,
     /// `[watkins][eps][episode][task]` -> returns over runs.
     returns: Vec<Vec<Vec<Vec<Vec<f64>>>>>,
     /// `[watkins][eps][task]` -> (without, with) steps over runs.
@@ -101,80 +197,19 @@ struct Collected {
     diverged: Vec<Vec<Vec<u32>>>,
 }
 
-impl Target for TaskReturns {
-    fn id(&self) -> &'static str {
-        "T3.2"
-    }
-
-    fn title(&self) -> &'static str {
-        "returns of the primary, light and rough tasks (Table 3.2) and initial steps to goal with and without priors (Fig. 3.6)"
-    }
-
-    fn cells(&self, mode: Mode) -> Result<Vec<CellSpec>, Error> {
-        let (runs, episodes) = scale(mode);
-        let mut cells = Vec::new();
-        for watkins in [false, true] {
-            for &eps in &EPSILONS {
-                for r in 0..runs {
-                    let at = EPISODES
-                        .iter()
-                        .copied()
-                        .filter(|&e| e <= episodes)
-                        .collect();
-                    let mut config =
-                        RunConfig::new(1.0, 0.1, eps, episodes, watkins).evaluated(at, 100, 100);
-                    config.priors = true;
-                    let cell = Cell {
-                        epsilon: eps,
-                        watkins,
-                        run: r,
-                        config,
-                    };
-                    let cut = if watkins { "watkins" } else { "nocut" };
-                    cells.push(CellSpec::new(format!("{cut}_eps={eps}_run={r}"), &cell)?);
-                }
-            }
-        }
-        Ok(cells)
-    }
-
-    fn run_cell(&self, cell: &CellSpec, seed: Seed) -> Result<CellOutput, Error> {
-        let c: Cell = cell.config_as()?;
-        let out = run::run(&c.config, seed).map_err(cell_error(self.id(), cell))?;
-        to_json(
-            "T3.2 output",
-            &Output {
-                evals: out.run.evals,
-                priors: out.priors,
-                clusters: out.run.clusters.last().copied().unwrap_or(0),
-                diverged: out.run.diverged,
-            },
-        )
-    }
-
-    fn report(
-        &self,
-        mode: Mode,
-        cells: &[(CellSpec, CellOutput)],
-        out_dir: &Path,
-    ) -> Result<ReportSection, Error> {
-        let (runs, episodes) = scale(mode);
-        let eval_eps: Vec<u32> = EPISODES
-            .iter()
-            .copied()
-            .filter(|&e| e <= episodes)
-            .collect();
+impl Collected {
+    fn collect(done: &[Done<TaskReturns>], eval_eps: Vec<u32>, runs: u32) -> Self {
         let mut col = Collected {
             returns: vec![vec![vec![vec![Vec::new(); 3]; eval_eps.len()]; 3]; 2],
             priors: vec![vec![vec![(Vec::new(), Vec::new()); 3]; 3]; 2],
             discovered: vec![vec![vec![0; 3]; 3]; 2],
             diverged: vec![vec![Vec::new(); 3]; 2],
+            eval_eps,
+            runs,
         };
-        for (spec, output) in cells {
-            let c: Cell = spec.config_as()?;
-            let o: Output = from_json(&format!("output of {}", spec.id), output)?;
-            let w = usize::from(c.watkins);
-            let Some(e) = EPSILONS.iter().position(|&x| x == c.epsilon) else {
+        for (c, o) in done {
+            let w = usize::from(c.point.watkins);
+            let Some(e) = EPSILONS.iter().position(|&x| x == c.point.epsilon) else {
                 continue;
             };
             // A diverged run has no complete evaluations: it is counted,
@@ -184,7 +219,7 @@ impl Target for TaskReturns {
                 continue;
             };
             for p in &o.evals {
-                if let Some(k) = eval_eps.iter().position(|&x| x == p.episode) {
+                if let Some(k) = col.eval_eps.iter().position(|&x| x == p.episode) {
                     for t in 0..3 {
                         col.returns[w][e][k][t].push(p.returns[t]);
                     }
@@ -200,10 +235,36 @@ impl Target for TaskReturns {
                 col.priors[w][e][t].1.push(f64::from(priors.with[t]));
             }
         }
-        let m = |v: &Vec<f64>| mean(v.iter().copied());
+        col
+    }
 
-        let mut tables = Vec::new();
-        let mut comparison = MdTable::new(
+    /// Mean return of rule `w`, eps `e`, the `k`-th evaluated episode and
+    /// task `t`.
+    fn mean_return(&self, w: usize, e: usize, k: usize, t: usize) -> f64 {
+        mean_of(&self.returns[w][e][k][t])
+    }
+
+    /// A table with one row per eps and evaluated episode: eps, episode and
+    /// `cell(e, k, t)` for each task.
+    fn episode_rows(
+        &self,
+        mut table: MdTable,
+        cell: impl Fn(usize, usize, usize) -> String,
+    ) -> MdTable {
+        for (e, &eps) in EPSILONS.iter().enumerate() {
+            for (k, &ep) in self.eval_eps.iter().enumerate() {
+                let mut row = vec![eps.to_string(), ep.to_string()];
+                row.extend((0..3).map(|t| cell(e, k, t)));
+                table.push(row);
+            }
+        }
+        table
+    }
+
+    /// Table 3.2, the thesis's returns beside ours (no cut).
+    fn comparison(&self, episodes: u32) -> MdTable {
+        let runs = self.runs;
+        let table = MdTable::new(
             format!(
                 "Average return g_k (eq. 3.6: 100 trials x 100 greedy steps) after k episodes, thesis / ours \
                  (ours: mean +- standard error over the runs of {runs} that did not diverge, no Watkins cut; \
@@ -217,300 +278,71 @@ impl Target for TaskReturns {
                 "rough: thesis / ours",
             ],
         );
-        for (e, &eps) in EPSILONS.iter().enumerate() {
-            for (k, &ep) in eval_eps.iter().enumerate() {
-                let ki = EPISODES.iter().position(|&x| x == ep).unwrap_or(0);
-                let mut row = vec![eps.to_string(), ep.to_string()];
-                for t in 0..3 {
-                    row.push(format!(
-                        "{} / {} +- {}",
-                        sig(THESIS[e][ki][t], 4),
-                        sig(m(&col.returns[0][e][k][t]), 4),
-                        sig(std_error(&col.returns[0][e][k][t]), 2)
-                    ));
-                }
-                comparison.push(row);
-            }
-        }
-        let mut watkins_table = MdTable::new(
-            format!("The same with the Watkins cut (ours, mean over {runs} runs): no cut / cut."),
+        self.episode_rows(table, |e, k, t| {
+            let ki = EPISODES
+                .iter()
+                .position(|&x| x == self.eval_eps[k])
+                .unwrap_or(0);
+            format!(
+                "{} / {} +- {}",
+                sig(THESIS[e][ki][t], 4),
+                sig(self.mean_return(0, e, k, t), 4),
+                sig(std_error(&self.returns[0][e][k][t]), 2)
+            )
+        })
+    }
+
+    /// Our returns without and with the Watkins cut.
+    fn watkins_table(&self) -> MdTable {
+        let table = MdTable::new(
+            format!(
+                "The same with the Watkins cut (ours, mean over {} runs): no cut / cut.",
+                self.runs
+            ),
             &["eps", "episode", "primary", "light", "rough"],
         );
-        for (e, &eps) in EPSILONS.iter().enumerate() {
-            for (k, &ep) in eval_eps.iter().enumerate() {
-                let mut row = vec![eps.to_string(), ep.to_string()];
-                for t in 0..3 {
-                    row.push(format!(
-                        "{} / {}",
-                        sig(m(&col.returns[0][e][k][t]), 4),
-                        sig(m(&col.returns[1][e][k][t]), 4)
-                    ));
-                }
-                watkins_table.push(row);
-            }
-        }
-        tables.push(watkins_table);
-        let mut priors_table = MdTable::new(
+        self.episode_rows(table, |e, k, t| {
+            format!(
+                "{} / {}",
+                sig(self.mean_return(0, e, k, t), 4),
+                sig(self.mean_return(1, e, k, t), 4)
+            )
+        })
+    }
+
+    /// Fig. 3.6 in numbers: steps to goal without and with priors.
+    fn priors_table(&self) -> MdTable {
+        let mut table = MdTable::new(
             "Fig. 3.6: steps to the goal in the first learning episode of each task (cap 5000), \
              mean over runs: without priors / with the priors learned off policy."
                 .to_string(),
             &["eps", "Watkins cut", "primary", "light", "rough"],
         );
-        for w in 0..2 {
+        for w in RULES {
             for (e, &eps) in EPSILONS.iter().enumerate() {
                 let mut row = vec![
                     eps.to_string(),
                     if w == 1 { "yes" } else { "no" }.to_string(),
                 ];
-                for t in 0..3 {
-                    let (a, b) = &col.priors[w][e][t];
-                    row.push(format!("{} / {}", sig(m(a), 4), sig(m(b), 4)));
+                for (a, b) in &self.priors[w][e] {
+                    row.push(format!("{} / {}", sig(mean_of(a), 4), sig(mean_of(b), 4)));
                 }
-                priors_table.push(row);
+                table.push(row);
             }
         }
-        tables.push(priors_table);
+        table
+    }
 
-        // Claims, judged separately for each trace rule (and on both for F3.6).
-        let last = eval_eps.len() - 1;
-        let mut claims = Vec::new();
-        for w in 0..2 {
-            let rule = if w == 1 { "Watkins cut" } else { "no cut" };
-            let mut improved = Vec::new();
-            let mut all_improved = true;
-            for e in 0..3 {
-                for t in 0..3 {
-                    let first = m(&col.returns[w][e][0][t]);
-                    let end = m(&col.returns[w][e][last][t]);
-                    all_improved &= end > first;
-                    improved.push(format!(
-                        "eps {} {}: {} -> {}",
-                        EPSILONS[e],
-                        TASKS[t],
-                        sig(first, 4),
-                        sig(end, 4)
-                    ));
-                }
-            }
-            claims.push(Claim::new(
-                format!("returns increase with the episodes for the primary task and for the auxiliary tasks ({rule})"),
-                format!("for every eps and task the mean return at episode {} exceeds that at episode 0", eval_eps[last]),
-                all_improved,
-                improved.join("; "),
-            ));
-            let prim: Vec<f64> = (0..3).map(|e| m(&col.returns[w][e][last][0])).collect();
-            claims.push(Claim::new(
-                format!(
-                    "greedier behaviour policies give higher returns for the primary task ({rule})"
-                ),
-                format!(
-                    "at episode {} the primary return is highest at eps 0.1",
-                    eval_eps[last]
-                ),
-                prim[0] > prim[1] && prim[0] > prim[2],
-                format!(
-                    "primary at eps 0.1 / 0.5 / 0.9: {}",
-                    prim.iter()
-                        .map(|v| sig(*v, 4))
-                        .collect::<Vec<_>>()
-                        .join(" / ")
-                ),
-            ));
-            let light: Vec<f64> = (0..3).map(|e| m(&col.returns[w][e][last][1])).collect();
-            claims.push(Claim::new(
-                format!(
-                    "the light task benefits from a more exploratory behaviour policy ({rule})"
-                ),
-                format!(
-                    "at episode {} the light return at eps 0.9 exceeds that at eps 0.1",
-                    eval_eps[last]
-                ),
-                light[2] > light[0],
-                format!(
-                    "light at eps 0.1 / 0.5 / 0.9: {}",
-                    light
-                        .iter()
-                        .map(|v| sig(*v, 4))
-                        .collect::<Vec<_>>()
-                        .join(" / ")
-                ),
-            ));
-        }
-        for w in 0..2 {
-            let rule = if w == 1 { "Watkins cut" } else { "no cut" };
-            let mut fewer = true;
-            let mut ev = Vec::new();
-            for e in 0..3 {
-                for t in 0..3 {
-                    let (a, b) = &col.priors[w][e][t];
-                    fewer &= m(b) < m(a);
-                    ev.push(format!(
-                        "eps {} {}: {} -> {}",
-                        EPSILONS[e],
-                        TASKS[t],
-                        sig(m(a), 4),
-                        sig(m(b), 4)
-                    ));
-                }
-            }
-            claims.push(Claim::new(
-                format!("Fig. 3.6: the initial number of steps to the goal is significantly reduced when the learned priors are used ({rule})"),
-                "for every task and eps the mean steps with priors are below those without",
-                fewer,
-                ev.join("; "),
-            ));
-        }
-
-        // Data files and figures.
-        let mut columns: Vec<(String, Vec<f64>)> = vec![(
-            "episode".into(),
-            eval_eps.iter().map(|&e| f64::from(e)).collect(),
-        )];
-        for w in 0..2 {
-            for (e, &eps) in EPSILONS.iter().enumerate() {
-                for t in 0..3 {
-                    let cut = if w == 1 { "watkins" } else { "nocut" };
-                    columns.push((
-                        format!("{cut}_eps={eps}_{}", TASKS[t]),
-                        (0..eval_eps.len())
-                            .map(|k| m(&col.returns[w][e][k][t]))
-                            .collect(),
-                    ));
-                }
-            }
-        }
-        let cols: Vec<(&str, &[f64])> = columns
-            .iter()
-            .map(|(n, v)| (n.as_str(), v.as_slice()))
-            .collect();
-        let table = Table::from_columns(&cols).map_err(|message| Error::Report {
-            target: self.id().into(),
-            message,
-        })?;
-        let mut files = table.write(out_dir, "returns").map(|f| f.to_vec())?;
-        let mut pcols: Vec<(String, Vec<f64>)> = vec![("eps".into(), EPSILONS.to_vec())];
-        for w in 0..2 {
-            for t in 0..3 {
-                let cut = if w == 1 { "watkins" } else { "nocut" };
-                pcols.push((
-                    format!("{cut}_{}_without", TASKS[t]),
-                    (0..3).map(|e| m(&col.priors[w][e][t].0)).collect(),
-                ));
-                pcols.push((
-                    format!("{cut}_{}_with", TASKS[t]),
-                    (0..3).map(|e| m(&col.priors[w][e][t].1)).collect(),
-                ));
-            }
-        }
-        let pc: Vec<(&str, &[f64])> = pcols
-            .iter()
-            .map(|(n, v)| (n.as_str(), v.as_slice()))
-            .collect();
-        let ptable = Table::from_columns(&pc).map_err(|message| Error::Report {
-            target: self.id().into(),
-            message,
-        })?;
-        files.extend(ptable.write(out_dir, "priors")?);
-
-        let mut figures = Vec::new();
-        for w in 0..2 {
-            let cut = if w == 1 { "watkins" } else { "nocut" };
-            let panels: Vec<LinePlot> = (0..3)
-                .map(|t| {
-                    let mut series = Vec::new();
-                    for (e, &eps) in EPSILONS.iter().enumerate() {
-                        series.push(Series {
-                            label: format!("ours, eps {eps}"),
-                            points: eval_eps
-                                .iter()
-                                .enumerate()
-                                .map(|(k, &ep)| (f64::from(ep), m(&col.returns[w][e][k][t])))
-                                .collect(),
-                            style: Style::Line,
-                            colour: Colour::Palette(e),
-                        });
-                        series.push(Series {
-                            label: format!("thesis, eps {eps}"),
-                            points: EPISODES
-                                .iter()
-                                .enumerate()
-                                .map(|(k, &ep)| (f64::from(ep), THESIS[e][k][t]))
-                                .collect(),
-                            style: Style::Markers,
-                            colour: Colour::Palette(e),
-                        });
-                    }
-                    LinePlot {
-                        title: format!(
-                            "{} task ({})",
-                            TASKS[t],
-                            if w == 1 { "Watkins cut" } else { "no cut" }
-                        ),
-                        x_label: "episodes".into(),
-                        y_label: "average return g_k".into(),
-                        log_x: false,
-                        y_from_zero: false,
-                        legend: Legend::LowerRight,
-                        series,
-                    }
-                })
-                .collect();
-            let file = format!("table3_2_{cut}.svg");
-            figure::write_svg(&out_dir.join(&file), &panels, (460, 400))?;
-            figures.push(FigureRef {
-                file,
-                caption: format!(
-                    "returns vs episodes ({}); lines: ours, markers: thesis",
-                    if w == 1 { "Watkins cut" } else { "no cut" }
-                ),
-            });
-        }
-        let panels: Vec<LinePlot> = (0..3)
-            .map(|t| LinePlot {
-                title: format!("Fig. 3.6: {} task", TASKS[t]),
-                x_label: "eps".into(),
-                y_label: "initial steps to goal".into(),
-                log_x: false,
-                y_from_zero: true,
-                legend: Legend::UpperRight,
-                series: (0..2)
-                    .flat_map(|w| {
-                        let cut = if w == 1 { ", cut" } else { "" };
-                        [
-                            Series {
-                                label: format!("without priors{cut}"),
-                                points: (0..3)
-                                    .map(|e| (EPSILONS[e], m(&col.priors[w][e][t].0)))
-                                    .collect(),
-                                style: if w == 0 { Style::Line } else { Style::Markers },
-                                colour: Colour::Palette(0),
-                            },
-                            Series {
-                                label: format!("with priors{cut}"),
-                                points: (0..3)
-                                    .map(|e| (EPSILONS[e], m(&col.priors[w][e][t].1)))
-                                    .collect(),
-                                style: if w == 0 { Style::Line } else { Style::Markers },
-                                colour: Colour::Palette(1),
-                            },
-                        ]
-                    })
-                    .collect(),
-            })
-            .collect();
-        figure::write_svg(&out_dir.join("fig3_6.svg"), &panels, (420, 380))?;
-        figures.push(FigureRef {
-            file: "fig3_6.svg".into(),
-            caption: "initial steps to goal without and with learned priors (lines: no cut; markers: Watkins cut)".into(),
-        });
-
-        let mut diverged_table = MdTable::new(
+    /// The runs that diverged, per eps and trace rule.
+    fn diverged_table(&self) -> MdTable {
+        let runs = self.runs;
+        let mut table = MdTable::new(
             "Runs that diverged (an update's TD error became infinite; the run stopped and is left out of every mean), with the episodes at which they did.".to_string(),
             &["eps", "no cut", "Watkins cut"],
         );
         for (e, &eps) in EPSILONS.iter().enumerate() {
             let cell = |w: usize| {
-                let d = &col.diverged[w][e];
+                let d = &self.diverged[w][e];
                 if d.is_empty() {
                     format!("0 of {runs}")
                 } else {
@@ -521,18 +353,231 @@ impl Target for TaskReturns {
                     )
                 }
             };
-            diverged_table.push(vec![eps.to_string(), cell(0), cell(1)]);
+            table.push(vec![eps.to_string(), cell(0), cell(1)]);
         }
-        tables.insert(0, diverged_table);
+        table
+    }
+
+    /// For rule `w`: returns increase, greedier behaviour helps the primary
+    /// task, more exploration helps the light task.
+    fn return_claims(&self, w: usize) -> Vec<Claim> {
+        let rule = rule_name(w);
+        let last = self.eval_eps.len() - 1;
+        let at_last = self.eval_eps[last];
+        let (changes, improved) = changes(|e, t| {
+            (
+                self.mean_return(w, e, 0, t),
+                self.mean_return(w, e, last, t),
+            )
+        });
+        let by_eps =
+            |t: usize| -> Vec<f64> { (0..3).map(|e| self.mean_return(w, e, last, t)).collect() };
+        let (prim, light) = (by_eps(0), by_eps(1));
+        vec![
+            Claim::new(
+                format!(
+                    "returns increase with the episodes for the primary task and for the auxiliary tasks ({rule})"
+                ),
+                format!(
+                    "for every eps and task the mean return at episode {at_last} exceeds that at episode 0"
+                ),
+                changes.iter().all(|(first, end)| end > first),
+                improved,
+            ),
+            Claim::new(
+                format!(
+                    "greedier behaviour policies give higher returns for the primary task ({rule})"
+                ),
+                format!("at episode {at_last} the primary return is highest at eps 0.1"),
+                prim[0] > prim[1] && prim[0] > prim[2],
+                format!(
+                    "primary at eps 0.1 / 0.5 / 0.9: {}",
+                    sig_list(&prim, 4, " / ")
+                ),
+            ),
+            Claim::new(
+                format!(
+                    "the light task benefits from a more exploratory behaviour policy ({rule})"
+                ),
+                format!("at episode {at_last} the light return at eps 0.9 exceeds that at eps 0.1"),
+                light[2] > light[0],
+                format!(
+                    "light at eps 0.1 / 0.5 / 0.9: {}",
+                    sig_list(&light, 4, " / ")
+                ),
+            ),
+        ]
+    }
+
+    /// Fig. 3.6 for rule `w`: the priors reduce the initial steps to goal.
+    fn priors_claim(&self, w: usize) -> Claim {
+        let (changes, evidence) = changes(|e, t| {
+            let (a, b) = &self.priors[w][e][t];
+            (mean_of(a), mean_of(b))
+        });
+        Claim::new(
+            format!(
+                "Fig. 3.6: the initial number of steps to the goal is significantly reduced when the learned priors are used ({})",
+                rule_name(w)
+            ),
+            "for every task and eps the mean steps with priors are below those without",
+            changes.iter().all(|(without, with)| with < without),
+            evidence,
+        )
+    }
+
+    /// `returns.csv` and `.json`: mean returns per evaluated episode.
+    fn write_returns(&self, target: &str, dir: &Path) -> Result<Vec<String>, Error> {
+        let mut columns: Vec<(String, Vec<f64>)> = vec![(
+            "episode".into(),
+            self.eval_eps.iter().map(|&e| f64::from(e)).collect(),
+        )];
+        for w in RULES {
+            for (e, &eps) in EPSILONS.iter().enumerate() {
+                for (t, task) in TASKS.iter().enumerate() {
+                    columns.push((
+                        format!("{}_eps={eps}_{task}", rule_id(w)),
+                        (0..self.eval_eps.len())
+                            .map(|k| self.mean_return(w, e, k, t))
+                            .collect(),
+                    ));
+                }
+            }
+        }
+        write_series(target, dir, "returns", Table::from_named_columns(&columns))
+    }
+
+    /// `priors.csv` and `.json`: mean steps to goal without and with priors
+    /// per eps.
+    fn write_priors(&self, target: &str, dir: &Path) -> Result<Vec<String>, Error> {
+        let mut columns: Vec<(String, Vec<f64>)> = vec![("eps".into(), EPSILONS.to_vec())];
+        for w in RULES {
+            for (t, task) in TASKS.iter().enumerate() {
+                let steps = |with: bool| {
+                    (0..3)
+                        .map(|e| {
+                            let (a, b) = &self.priors[w][e][t];
+                            mean_of(if with { b } else { a })
+                        })
+                        .collect()
+                };
+                columns.push((format!("{}_{task}_without", rule_id(w)), steps(false)));
+                columns.push((format!("{}_{task}_with", rule_id(w)), steps(true)));
+            }
+        }
+        write_series(target, dir, "priors", Table::from_named_columns(&columns))
+    }
+
+    /// The returns vs episodes for each trace rule, and Fig. 3.6.
+    fn write_figures(&self, dir: &Path) -> Result<Vec<FigureRef>, Error> {
+        let mut figures = Vec::new();
+        for w in RULES {
+            let panels: Vec<LinePlot> = (0..3).map(|t| self.returns_panel(w, t)).collect();
+            figures.push(write_figure(
+                dir,
+                &format!("table3_2_{}.svg", rule_id(w)),
+                format!(
+                    "returns vs episodes ({}); lines: ours, markers: thesis",
+                    rule_name(w)
+                ),
+                &panels,
+                (460, 400),
+            )?);
+        }
+        let panels: Vec<LinePlot> = (0..3).map(|t| self.priors_panel(t)).collect();
+        figures.push(write_figure(
+            dir,
+            "fig3_6.svg",
+            "initial steps to goal without and with learned priors (lines: no cut; markers: Watkins cut)",
+            &panels,
+            (420, 380),
+        )?);
+        Ok(figures)
+    }
+
+    /// Task `t`'s returns vs episodes under rule `w`: ours and the thesis's
+    /// for each eps.
+    fn returns_panel(&self, w: usize, t: usize) -> LinePlot {
+        let mut series = Vec::new();
+        for (e, &eps) in EPSILONS.iter().enumerate() {
+            series.push(Series::line(
+                format!("ours, eps {eps}"),
+                self.eval_eps
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &ep)| (f64::from(ep), self.mean_return(w, e, k, t))),
+                Colour::Palette(e),
+            ));
+            series.push(Series::markers(
+                format!("thesis, eps {eps}"),
+                EPISODES
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &ep)| (f64::from(ep), THESIS[e][k][t])),
+                Colour::Palette(e),
+            ));
+        }
+        LinePlot::new(
+            format!("{} task ({})", TASKS[t], rule_name(w)),
+            "episodes",
+            "average return g_k",
+            series,
+        )
+    }
+
+    /// Fig. 3.6 for task `t`: steps to goal vs eps, without and with
+    /// priors, for both trace rules.
+    fn priors_panel(&self, t: usize) -> LinePlot {
+        let series = RULES
+            .iter()
+            .flat_map(|&w| {
+                let cut = if w == 1 { ", cut" } else { "" };
+                let style = if w == 0 { Style::Line } else { Style::Markers };
+                let steps = |with: bool| {
+                    (0..3).map(move |e| {
+                        let (a, b) = &self.priors[w][e][t];
+                        (EPSILONS[e], mean_of(if with { b } else { a }))
+                    })
+                };
+                [
+                    Series {
+                        style,
+                        ..Series::line(
+                            format!("without priors{cut}"),
+                            steps(false),
+                            Colour::Palette(0),
+                        )
+                    },
+                    Series {
+                        style,
+                        ..Series::line(format!("with priors{cut}"), steps(true), Colour::Palette(1))
+                    },
+                ]
+            })
+            .collect();
+        LinePlot::new(
+            format!("Fig. 3.6: {} task", TASKS[t]),
+            "eps",
+            "initial steps to goal",
+            series,
+        )
+        .starting_at_zero()
+        .legend_at(Legend::UpperRight)
+    }
+
+    /// The setup, and in how many runs the auxiliary tasks were discovered.
+    fn computed(&self) -> String {
+        let runs = self.runs;
         let discovered: Vec<String> = (0..3)
             .map(|e| {
+                let d = &self.discovered[0][e];
                 format!(
-                    "eps {}: light {}/{}, rough {}/{}",
-                    EPSILONS[e], col.discovered[0][e][1], runs, col.discovered[0][e][2], runs
+                    "eps {}: light {}/{runs}, rough {}/{runs}",
+                    EPSILONS[e], d[1], d[2]
                 )
             })
             .collect();
-        let computed = format!(
+        format!(
             "Algorithm 2 in our ch. 3 world, epsilon-greedy behaviour on the primary task, n = 1, seed \
              variance 0.1, Q(lambda) with alpha 0.3 (divided by the number of active features), gamma 0.9, \
              lambda 0.9, rewards +100 at the goal, -100 for a bump, -10 otherwise. After 0, 100, 300 and \
@@ -542,19 +587,25 @@ impl Target for TaskReturns {
              of each task as the agent's own task (same eps, Q(lambda)), from zero values and from the \
              values learned off policy, from the same start and random stream.",
             discovered.join("; ")
-        );
-        Ok(ReportSection {
-            id: self.id().into(),
-            title: self.title().into(),
-            computed,
-            runs: format!(
-                "{runs} runs x {episodes} episodes for each eps and trace rule (thesis: 30 runs x 1000 episodes)"
-            ),
-            comparison,
-            tables,
-            claims,
-            figures,
-            files,
-        })
+        )
     }
+}
+
+/// For every eps and task, `pair(e, t)` = (before, after), with the
+/// evidence text `eps <eps> <task>: <before> -> <after>; ...`.
+fn changes(pair: impl Fn(usize, usize) -> (f64, f64)) -> (Vec<(f64, f64)>, String) {
+    let mut pairs = Vec::new();
+    let mut text = Vec::new();
+    for (e, eps) in EPSILONS.iter().enumerate() {
+        for (t, task) in TASKS.iter().enumerate() {
+            let (before, after) = pair(e, t);
+            pairs.push((before, after));
+            text.push(format!(
+                "eps {eps} {task}: {} -> {}",
+                sig(before, 4),
+                sig(after, 4)
+            ));
+        }
+    }
+    (pairs, text.join("; "))
 }

@@ -7,20 +7,20 @@
 use std::path::Path;
 
 use rl_core::seed::Seed;
-use serde::{Deserialize, Serialize};
 
 use agents::secondary::SecondaryOutput;
-use agents::stats::{mean, mean_curve};
-use agents::{AgentConfig, EvalConfig, EvalSchedule};
+use agents::stats::{mean, min_max};
+use agents::{AgentConfig, AgentError, EvalConfig, EvalSchedule};
 
+use super::learners::{LearnerRuns, column_name, learner_lines};
 use super::worlds::{self, DEFAULT_MEMORY, Memory, World};
 use crate::Error;
-use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
+use crate::reproduce::figure::{LinePlot, write_figure};
 use crate::reproduce::format::sig;
-use crate::reproduce::report::Claim;
+use crate::reproduce::report::report_error;
 use crate::reproduce::table::Table;
-use crate::reproduce::target::{cell_error, from_json, to_json};
-use crate::reproduce::{CellOutput, CellSpec, FigureRef, MdTable, Mode, ReportSection, Target};
+use crate::reproduce::{Claim, FigureRef, MdTable, Mode, ReportSection};
+use crate::targets::common::{Done, Experiment, RunCell, runs_at, write_series};
 
 /// Table 4.1's and 4.2's settings beyond the default (mb = mt = 1000, nv = 50).
 pub const SETTINGS: [Memory; 6] = [
@@ -134,20 +134,18 @@ impl ReplayTarget {
 }
 
 /// One cell: a run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Cell {
-    /// Run index.
-    pub run: u32,
-    /// The agent: every hyperparameter of the run.
-    pub config: AgentConfig,
-}
+pub type Cell = RunCell<AgentConfig>;
 
 /// G_e: the mean of the evaluated returns.
 fn ge(v: &[f64]) -> f64 {
     mean(v.iter().copied())
 }
 
-impl Target for ReplayTarget {
+impl Experiment for ReplayTarget {
+    type Cell = Cell;
+    type Output = SecondaryOutput;
+    type RunError = AgentError;
+
     fn id(&self) -> &'static str {
         self.id
     }
@@ -156,86 +154,138 @@ impl Target for ReplayTarget {
         self.title
     }
 
-    fn cells(&self, mode: Mode) -> Result<Vec<CellSpec>, Error> {
+    fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
         let (runs, cfg) = self.config(mode);
-        (0..runs)
-            .map(|r| {
-                CellSpec::new(
-                    format!("run={r}"),
-                    &Cell {
-                        run: r,
-                        config: cfg.clone(),
-                    },
-                )
-            })
-            .collect()
+        runs_at("", runs, (), |_| cfg.clone()).collect()
     }
 
-    fn run_cell(&self, cell: &CellSpec, seed: Seed) -> Result<CellOutput, Error> {
-        let c: Cell = cell.config_as()?;
-        let out = worlds::run_secondary(self.world, &c.config, seed)
-            .map_err(cell_error(self.id(), cell))?;
-        to_json("replay target output", &out)
+    fn run(&self, cell: &Cell, seed: Seed) -> Result<SecondaryOutput, AgentError> {
+        worlds::run_secondary(self.world, &cell.config, seed)
     }
 
-    fn report(
-        &self,
-        mode: Mode,
-        cells: &[(CellSpec, CellOutput)],
-        out_dir: &Path,
-    ) -> Result<ReportSection, Error> {
+    fn section(&self, mode: Mode, done: &[Done<Self>], dir: &Path) -> Result<ReportSection, Error> {
         let (runs, cfg) = self.config(mode);
+        let outs: Vec<&SecondaryOutput> = done.iter().map(|(_, o)| o).collect();
+        let r = Replayed::collect(&outs, &cfg).map_err(report_error(self.id))?;
         let th = self.thesis;
+        Ok(ReportSection {
+            id: self.id().into(),
+            title: self.title().into(),
+            computed: self.computed(&cfg),
+            runs: format!(
+                "{runs} runs x {} episodes (thesis: {} x {})",
+                cfg.episodes, th.scale.0, th.scale.1
+            ),
+            comparison: r.comparison(&th, runs, &cfg),
+            tables: vec![],
+            claims: r.claims(),
+            figures: vec![r.write_figure(self, runs, dir)?],
+            files: r.write_series(self.id, dir)?,
+        })
+    }
+}
+
+impl ReplayTarget {
+    /// The world, the learners and how they share the replay budget.
+    fn computed(&self, cfg: &AgentConfig) -> String {
+        format!(
+            "The ch. 4 {} (docs/thesis-map.md), primary task B learned by Q-learning with an \
+             eps-greedy behaviour (eps {}), alpha {}, gamma {}; the secondary task T learned off policy from \
+             the same transitions by Q-learning plus replay. All learners of a run see one behaviour stream; at \
+             each episode end the default transition-sequence learner (mb = mt = {}, nv = {}, tau 1) replays its \
+             libraries in full (Alg. 5) and uniform and prioritized replay (exponent 1, buffers of {}) get exactly \
+             as many updates; the other memory settings replay in full, and one more learner replays the \
+             default libraries last transition first (not the thesis's order). Episodes end at B or after {} steps. \
+             rho is the share of behaviour episodes that reach T (the thesis's \"executed behavior policies\"); \
+             the share of steps is shown too. Where ours differs from the thesis's, secondary rewards are \
+             correspondingly rarer or more frequent than in the thesis.",
+            match self.world {
+                World::Navigation => "navigation world",
+                World::MountainCar => "mountain car variant",
+            },
+            cfg.epsilon,
+            cfg.learner.alpha,
+            cfg.learner.gamma,
+            DEFAULT_MEMORY.m_b,
+            DEFAULT_MEMORY.n_v,
+            worlds::buffer_capacity(cfg),
+            cfg.max_steps
+        )
+    }
+}
+
+/// What the runs of one world measured, per learner (in the order of
+/// [`worlds::secondary_learners`]) and for the behaviour.
+struct Replayed {
+    /// The learners' names.
+    names: Vec<String>,
+    /// Per learner, G_e averaged over the runs.
+    ge_mean: Vec<f64>,
+    /// Per learner, the mean learning curve.
+    curve: Vec<Vec<f64>>,
+    /// The episodes at which the curves were evaluated.
+    episodes_axis: Vec<f64>,
+    /// Per learner, the mean replay updates per run.
+    updates: Vec<f64>,
+    /// Behaviour steps in all, and those that reached T.
+    steps: u64,
+    hits: u64,
+    /// Behaviour episodes that reached T, and episodes in all.
+    hit_episodes: u64,
+    episodes_run: u64,
+}
+
+impl Replayed {
+    fn collect(outs: &[&SecondaryOutput], cfg: &AgentConfig) -> Result<Self, String> {
         let names: Vec<String> = cfg.replay.iter().map(|l| l.name.clone()).collect();
-        let report_err = |message: String| Error::Report {
-            target: self.id.into(),
-            message,
-        };
-        let mut outs: Vec<SecondaryOutput> = Vec::new();
-        for (spec, output) in cells {
-            outs.push(from_json(&format!("output of {}", spec.id), output)?);
-        }
         if outs.is_empty() {
-            return Err(report_err("no cells".into()));
+            return Err("no cells".into());
         }
         let n = names.len();
         if let Some(bad) = outs
             .iter()
             .find(|o| o.returns.len() != n || o.updates.len() != n)
         {
-            return Err(report_err(format!(
-                "a cell has {} learners, expected {n}",
-                bad.returns.len()
-            )));
+            let learners = bad.returns.len();
+            return Err(format!("a cell has {learners} learners, expected {n}"));
         }
+        let runs = LearnerRuns {
+            returns: outs.iter().map(|o| o.returns.as_slice()).collect(),
+            updates: outs.iter().map(|o| o.updates.as_slice()).collect(),
+        };
         // G_e per learner per run, and the mean curve per learner.
-        let ge_runs: Vec<Vec<f64>> = (0..n)
-            .map(|i| outs.iter().map(|o| ge(&o.returns[i])).collect())
-            .collect();
-        let ge_mean: Vec<f64> = ge_runs.iter().map(|v| ge(v)).collect();
-        let episodes = cfg.episodes as usize;
-        let evals = outs.iter().map(|o| o.returns[0].len()).min().unwrap_or(0);
-        let curve: Vec<Vec<f64>> = (0..n)
+        let ge_mean = (0..n)
             .map(|i| {
-                let runs: Vec<Vec<f64>> = outs.iter().map(|o| o.returns[i].clone()).collect();
-                mean_curve(&runs)
+                let per_run: Vec<f64> = outs.iter().map(|o| ge(&o.returns[i])).collect();
+                ge(&per_run)
             })
             .collect();
-        let steps: u64 = outs.iter().map(|o| o.steps).sum();
-        let hits: u64 = outs.iter().map(|o| o.secondary_hits).sum();
-        let rho = hits as f64 / steps.max(1) as f64;
-        let hit_episodes: u64 = outs.iter().map(|o| o.secondary_episodes).sum();
-        let episodes_run = outs.len() as u64 * u64::from(cfg.episodes);
-        let updates: Vec<f64> = (0..n)
-            .map(|i| outs.iter().map(|o| o.updates[i] as f64).sum::<f64>() / outs.len() as f64)
-            .collect();
+        let evals = outs.iter().map(|o| o.returns[0].len()).min().unwrap_or(0);
+        Ok(Replayed {
+            ge_mean,
+            curve: runs.mean_curves(n),
+            episodes_axis: (1..=evals)
+                .map(|e| (e * worlds::eval_every(cfg) as usize) as f64)
+                .collect(),
+            updates: runs.mean_updates(n),
+            steps: outs.iter().map(|o| o.steps).sum(),
+            hits: outs.iter().map(|o| o.secondary_hits).sum(),
+            hit_episodes: outs.iter().map(|o| o.secondary_episodes).sum(),
+            episodes_run: outs.len() as u64 * u64::from(cfg.episodes),
+            names,
+        })
+    }
 
+    /// Tables 4.1 / 4.2: the thesis's G_e beside ours, replay updates, and
+    /// the difficulty ratio rho.
+    fn comparison(&self, th: &Thesis, runs: u32, cfg: &AgentConfig) -> MdTable {
         let mut comparison = MdTable::new(
             format!(
-                "G_e (mean over the evaluated episodes, every {}, of the secondary task's g_k, eq. 3.6 with {} trials x {} greedy steps), mean over {runs} runs x {episodes} episodes (thesis: {} x {}, every episode), and replay updates per run.",
-                worlds::eval_every(&cfg),
+                "G_e (mean over the evaluated episodes, every {}, of the secondary task's g_k, eq. 3.6 with {} trials x {} greedy steps), mean over {runs} runs x {} episodes (thesis: {} x {}, every episode), and replay updates per run.",
+                worlds::eval_every(cfg),
                 cfg.eval.trials,
                 cfg.eval.steps,
+                cfg.episodes,
                 th.scale.0,
                 th.scale.1
             ),
@@ -246,42 +296,50 @@ impl Target for ReplayTarget {
             .chain(th.settings.iter().map(|g| Some(*g)))
             .chain([None])
             .collect();
-        for i in 0..n {
+        for (i, name) in self.names.iter().enumerate() {
             comparison.push(vec![
-                names[i].clone(),
+                name.clone(),
                 match (thesis[i], i) {
                     (Some(g), _) => g.to_string(),
                     (None, 1 | 2) => "figure only".into(),
                     (None, _) => "not in the thesis".into(),
                 },
-                sig(ge_mean[i], 4),
-                sig(updates[i], 3),
+                sig(self.ge_mean[i], 4),
+                sig(self.updates[i], 3),
             ]);
         }
+        let (steps, hits) = (self.steps, self.hits);
         comparison.push(vec![
             "difficulty ratio rho, per episode (share of behaviour episodes that reach T; the thesis's reading)".into(),
             th.rho.to_string(),
-            if hit_episodes == 0 && hits > 0 {
+            if self.hit_episodes == 0 && hits > 0 {
                 "not recorded in these cells".into()
             } else {
-                sig(hit_episodes as f64 / episodes_run.max(1) as f64, 3)
+                sig(self.hit_episodes as f64 / self.episodes_run.max(1) as f64, 3)
             },
-            format!("{episodes_run} episodes"),
+            format!("{} episodes", self.episodes_run),
         ]);
         comparison.push(vec![
             "share of behaviour steps that reach T".into(),
             "not in the thesis".into(),
-            sig(rho, 3),
+            sig(hits as f64 / steps.max(1) as f64, 3),
             format!("{steps} steps"),
         ]);
+        comparison
+    }
 
-        let (ts, uni, per, none) = (ge_mean[0], ge_mean[1], ge_mean[2], ge_mean[3]);
+    /// TS beats the other replays, uniform ~ prioritized, replay beats none,
+    /// m_t matters and n_v does not.
+    fn claims(&self) -> Vec<Claim> {
+        let g = &self.ge_mean;
+        let (ts, uni, per, none) = (g[0], g[1], g[2], g[3]);
         // If no learner ever did better than a learner that never saw the
         // goal, "equivalent" and "no influence" would hold vacuously: such
         // runs support no claim, and the verdicts say NOT HELD.
-        let learned = ge_mean.iter().any(|&g| g > none);
+        let learned = g.iter().any(|&x| x > none);
         let close = learned && (uni - per).abs() <= 0.2 * uni.abs().max(per.abs()).max(1.0);
-        let claims = vec![
+        let (lo, hi) = min_max([g[8], ts, g[9]]);
+        vec![
             Claim::new(
                 "transition sequences accumulate higher secondary returns than the other replay approaches at the same number of replay updates",
                 "G_e(TS) exceeds G_e(uniform) and G_e(prioritized)",
@@ -308,117 +366,64 @@ impl Target for ReplayTarget {
             Claim::new(
                 "performance is most sensitive to m_t: larger m_t, higher returns",
                 "G_e(mt = 10) < G_e(mt = 100) < G_e(mt = 1000)",
-                ge_mean[6] < ge_mean[7] && ge_mean[7] < ts,
+                g[6] < g[7] && g[7] < ts,
                 format!(
                     "mt 10 / 100 / 1000: {} / {} / {}",
-                    sig(ge_mean[6], 4),
-                    sig(ge_mean[7], 4),
+                    sig(g[6], 4),
+                    sig(g[7], 4),
                     sig(ts, 4)
                 ),
             ),
             Claim::new(
                 "n_v has no noticeable influence",
                 "some learner beats no replay, and G_e for nv = 10, 50, 100 lie within 15 % of each other",
-                learned && {
-                    let v = [ge_mean[8], ts, ge_mean[9]];
-                    let (lo, hi) = v
-                        .iter()
-                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-                            (a.min(x), b.max(x))
-                        });
-                    hi - lo <= 0.15 * hi.abs().max(1.0)
-                },
+                learned && hi - lo <= 0.15 * hi.abs().max(1.0),
                 format!(
                     "nv 10 / 50 / 100: {} / {} / {}",
-                    sig(ge_mean[8], 4),
+                    sig(g[8], 4),
                     sig(ts, 4),
-                    sig(ge_mean[9], 4)
+                    sig(g[9], 4)
                 ),
             ),
-        ];
+        ]
+    }
 
-        let episodes_axis: Vec<f64> = (1..=evals)
-            .map(|e| (e * worlds::eval_every(&cfg) as usize) as f64)
-            .collect();
-        let mut columns: Vec<(String, Vec<f64>)> = vec![("episode".into(), episodes_axis.clone())];
-        for i in 0..n {
-            columns.push((names[i].replace(' ', "_"), curve[i].clone()));
+    /// `secondary_returns.csv` and `.json`: every learner's mean curve.
+    fn write_series(&self, target: &str, dir: &Path) -> Result<Vec<String>, Error> {
+        let mut columns: Vec<(String, Vec<f64>)> =
+            vec![("episode".into(), self.episodes_axis.clone())];
+        for (name, curve) in self.names.iter().zip(&self.curve) {
+            columns.push((column_name(name), curve.clone()));
         }
-        let cols: Vec<(&str, &[f64])> = columns
-            .iter()
-            .map(|(a, b)| (a.as_str(), b.as_slice()))
-            .collect();
-        let files = Table::from_columns(&cols)
-            .map_err(report_err)?
-            .write(out_dir, "secondary_returns")
-            .map(|f| f.to_vec())?;
-        let series: Vec<Series> = (0..4)
-            .map(|i| Series {
-                label: names[i].clone(),
-                points: episodes_axis
-                    .iter()
-                    .copied()
-                    .zip(curve[i].iter().copied())
-                    .collect(),
-                style: Style::Line,
-                colour: Colour::Palette(i),
-            })
-            .collect();
-        let figures = vec![FigureRef {
-            file: self.figure.into(),
-            caption: format!(
+        write_series(
+            target,
+            dir,
+            "secondary_returns",
+            Table::from_named_columns(&columns),
+        )
+    }
+
+    /// Fig. 4.4 / 4.7: the mean curves of the four compared strategies.
+    fn write_figure(
+        &self,
+        target: &ReplayTarget,
+        runs: u32,
+        dir: &Path,
+    ) -> Result<FigureRef, Error> {
+        let plot = LinePlot::new(
+            format!("{}: secondary returns", target.id),
+            "episode",
+            "average secondary return g_k",
+            learner_lines(&self.names[..4], &self.curve[..4], &self.episodes_axis),
+        );
+        write_figure(
+            dir,
+            target.figure,
+            format!(
                 "secondary task's g_k per episode, mean over {runs} runs, at equal replay budgets"
             ),
-        }];
-        figure::write_svg(
-            &out_dir.join(&figures[0].file),
-            &[LinePlot {
-                title: format!("{}: secondary returns", self.id),
-                x_label: "episode".into(),
-                y_label: "average secondary return g_k".into(),
-                log_x: false,
-                y_from_zero: false,
-                legend: Legend::LowerRight,
-                series,
-            }],
+            &[plot],
             (720, 460),
-        )?;
-        let computed = format!(
-            "The ch. 4 {} (docs/thesis-map.md), primary task B learned by Q-learning with an \
-             eps-greedy behaviour (eps {}), alpha {}, gamma {}; the secondary task T learned off policy from \
-             the same transitions by Q-learning plus replay. All learners of a run see one behaviour stream; at \
-             each episode end the default transition-sequence learner (mb = mt = {}, nv = {}, tau 1) replays its \
-             libraries in full (Alg. 5) and uniform and prioritized replay (exponent 1, buffers of {}) get exactly \
-             as many updates; the other memory settings replay in full, and one more learner replays the \
-             default libraries last transition first (not the thesis's order). Episodes end at B or after {} steps. \
-             rho is the share of behaviour episodes that reach T (the thesis's \"executed behavior policies\"); \
-             the share of steps is shown too. Where ours differs from the thesis's, secondary rewards are \
-             correspondingly rarer or more frequent than in the thesis.",
-            match self.world {
-                World::Navigation => "navigation world",
-                World::MountainCar => "mountain car variant",
-            },
-            cfg.epsilon,
-            cfg.learner.alpha,
-            cfg.learner.gamma,
-            DEFAULT_MEMORY.m_b,
-            DEFAULT_MEMORY.n_v,
-            worlds::buffer_capacity(&cfg),
-            cfg.max_steps
-        );
-        Ok(ReportSection {
-            id: self.id().into(),
-            title: self.title().into(),
-            computed,
-            runs: format!(
-                "{runs} runs x {episodes} episodes (thesis: {} x {})",
-                th.scale.0, th.scale.1
-            ),
-            comparison,
-            tables: vec![],
-            claims,
-            figures,
-            files,
-        })
+        )
     }
 }

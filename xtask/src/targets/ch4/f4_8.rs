@@ -11,7 +11,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use agents::stats::mean_sd;
+use agents::stats::{LinearFit, linear_fit, mean, mean_sd};
 use agents::{AgentConfig, AgentError, EvalSchedule};
 use replay::ReplayOrder;
 use rl_core::seed::Seed;
@@ -19,12 +19,12 @@ use serde::{Deserialize, Serialize};
 
 use super::worlds::{self, DEFAULT_MEMORY, Memory};
 use crate::Error;
-use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
+use crate::reproduce::figure::{Colour, LinePlot, Series, write_figure, xy};
 use crate::reproduce::format::sig;
-use crate::reproduce::report::Claim;
+use crate::reproduce::report::report_error;
 use crate::reproduce::table::Table;
-use crate::reproduce::target::{cell_error, from_json, to_json};
-use crate::reproduce::{CellOutput, CellSpec, FigureRef, MdTable, Mode, ReportSection, Target};
+use crate::reproduce::{Claim, FigureRef, MdTable, Mode, ReportSection};
+use crate::targets::common::{Done, Experiment, by_mode, run_id, write_series};
 
 /// Sequence lengths m (= m_b = m_t) timed.
 pub const LENGTHS: [usize; 5] = [10, 100, 500, 1000, 2000];
@@ -98,14 +98,16 @@ fn run(c: &Cell, seed: Seed) -> Result<Timing, AgentError> {
     })
 }
 
+/// (runs, episodes) per length.
 fn config(mode: Mode) -> (u32, u32) {
-    match mode {
-        Mode::Quick => (3, 100),
-        Mode::Full => (30, 300),
-    }
+    by_mode(mode, (3, 100), (30, 300))
 }
 
-impl Target for ReplayTiming {
+impl Experiment for ReplayTiming {
+    type Cell = Cell;
+    type Output = Timing;
+    type RunError = AgentError;
+
     fn id(&self) -> &'static str {
         "F4.8"
     }
@@ -114,193 +116,201 @@ impl Target for ReplayTiming {
         "computation time per episode against the transition-sequence length (Fig. 4.8)"
     }
 
-    fn cells(&self, mode: Mode) -> Result<Vec<CellSpec>, Error> {
+    fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
         let (runs, episodes) = config(mode);
-        let mut cells = Vec::new();
-        for length in LENGTHS {
-            for run in 0..runs {
-                cells.push(CellSpec::new(
-                    format!("m={length}_run={run}"),
-                    &Cell::new(run, length, episodes, 1000),
-                )?);
-            }
-        }
-        Ok(cells)
-    }
-
-    fn run_cell(&self, cell: &CellSpec, seed: Seed) -> Result<CellOutput, Error> {
-        let c: Cell = cell.config_as()?;
-        let out = run(&c, seed).map_err(cell_error(self.id(), cell))?;
-        to_json("F4.8 timing", &out)
-    }
-
-    fn report(
-        &self,
-        mode: Mode,
-        cells: &[(CellSpec, CellOutput)],
-        out_dir: &Path,
-    ) -> Result<ReportSection, Error> {
-        let (runs, episodes) = config(mode);
-        let report_err = |message: String| Error::Report {
-            target: self.id().into(),
-            message,
-        };
-        let mut rows = Vec::new();
-        for length in LENGTHS {
-            let mut times = Vec::new();
-            let mut updates = Vec::new();
-            let mut steps = Vec::new();
-            for (spec, output) in cells {
-                let c: Cell = spec.config_as()?;
-                if c.length == length {
-                    let t: Timing = from_json(&format!("output of {}", spec.id), output)?;
-                    times.push(t.mean_s);
-                    updates.push(t.updates);
-                    steps.push(t.steps);
-                }
-            }
-            if times.is_empty() {
-                return Err(report_err(format!("no cells for m = {length}")));
-            }
-            let (m, sd) = mean_sd(&times);
-            rows.push((
-                length as f64,
-                m,
-                sd,
-                mean_sd(&updates).0,
-                times.len(),
-                mean_sd(&steps).0,
-            ));
-        }
-        // Least-squares line through the means, and its R^2.
-        let n = rows.len() as f64;
-        let (sx, sy) = rows.iter().fold((0.0, 0.0), |(a, b), r| (a + r.0, b + r.1));
-        let (mx, my) = (sx / n, sy / n);
-        let sxx: f64 = rows.iter().map(|r| (r.0 - mx).powi(2)).sum();
-        let sxy: f64 = rows.iter().map(|r| (r.0 - mx) * (r.1 - my)).sum();
-        let slope = sxy / sxx;
-        let intercept = my - slope * mx;
-        let ss_res: f64 = rows
+        LENGTHS
             .iter()
-            .map(|r| (r.1 - (intercept + slope * r.0)).powi(2))
-            .sum();
-        let ss_tot: f64 = rows.iter().map(|r| (r.1 - my).powi(2)).sum();
-        let r2 = if ss_tot > 0.0 {
-            1.0 - ss_res / ss_tot
-        } else {
-            0.0
-        };
-        let at_2000 = rows.last().map_or(f64::NAN, |r| r.1);
+            .flat_map(|&length| {
+                (0..runs).map(move |r| {
+                    let id = run_id(&format!("m={length}"), r);
+                    (id, Cell::new(r, length, episodes, 1000))
+                })
+            })
+            .collect()
+    }
 
-        let mut comparison = MdTable::new(
-            format!(
-                "Wall time per episode (mean +- sd over {runs} runs of {episodes} episodes each; one thread), replay updates per episode. Thesis: Fig. 4.8 only, up to about {THESIS_S_AT_2000} s per episode at length 2000 on an Intel i7 at 2.7 GHz."
-            ),
-            &[
-                "sequence length m",
-                "time per episode",
-                "replay updates per episode",
-                "behaviour steps per episode",
-                "runs",
-            ],
-        );
-        for r in &rows {
-            comparison.push(vec![
-                format!("{}", r.0),
-                format!("{} ms +- {} ms", sig(r.1 * 1e3, 3), sig(r.2 * 1e3, 2)),
-                sig(r.3, 3),
-                sig(r.5, 3),
-                r.4.to_string(),
-            ]);
-        }
-        comparison.push(vec![
-            "linear fit".into(),
-            format!(
-                "{} ms + {} us x m, R^2 = {}",
-                sig(intercept * 1e3, 3),
-                sig(slope * 1e6, 3),
-                sig(r2, 4)
-            ),
-            String::new(),
-            String::new(),
-            String::new(),
-        ]);
-        let claims = vec![
-            Claim::new(
-                "the computation time per episode grows linearly with the sequence length",
-                "a straight line through the mean times has R^2 >= 0.95",
-                r2 >= 0.95,
-                format!("R^2 = {}", sig(r2, 4)),
-            ),
-            Claim::new(
-                "replaying sequences of length 2000 costs up to about 750 s per episode (i7, 2.7 GHz)",
-                "ours is at most the thesis's time (a different machine and implementation: the ratio is what is reported)",
-                at_2000 <= THESIS_S_AT_2000,
-                format!(
-                    "{} ms per episode at m = 2000, {} times less than 750 s",
-                    sig(at_2000 * 1e3, 3),
-                    sig(THESIS_S_AT_2000 / at_2000, 3)
-                ),
-            ),
-        ];
-        let xs: Vec<f64> = rows.iter().map(|r| r.0).collect();
-        let ms: Vec<f64> = rows.iter().map(|r| r.1 * 1e3).collect();
-        let sds: Vec<f64> = rows.iter().map(|r| r.2 * 1e3).collect();
-        let ups: Vec<f64> = rows.iter().map(|r| r.3).collect();
-        let files = Table::from_columns(&[
-            ("sequence_length", xs.as_slice()),
-            ("ms_per_episode", ms.as_slice()),
-            ("sd_ms", sds.as_slice()),
-            ("replay_updates_per_episode", ups.as_slice()),
-        ])
-        .map_err(report_err)?
-        .write(out_dir, "time_per_episode")
-        .map(|f| f.to_vec())?;
-        let figures = vec![FigureRef {
-            file: "fig4_8.svg".into(),
-            caption: format!(
-                "wall time per episode against sequence length, mean over {runs} runs, and the least-squares line"
-            ),
-        }];
-        figure::write_svg(
-            &out_dir.join(&figures[0].file),
-            &[LinePlot {
-                title: "F4.8: time per episode".into(),
-                x_label: "sequence length m = m_b = m_t".into(),
-                y_label: "ms per episode".into(),
-                log_x: false,
-                y_from_zero: true,
-                legend: Legend::LowerRight,
-                series: vec![
-                    Series {
-                        label: "measured".into(),
-                        points: xs.iter().copied().zip(ms.iter().copied()).collect(),
-                        style: Style::Markers,
-                        colour: Colour::Palette(0),
-                    },
-                    Series {
-                        label: "linear fit".into(),
-                        points: xs
-                            .iter()
-                            .map(|&x| (x, (intercept + slope * x) * 1e3))
-                            .collect(),
-                        style: Style::Line,
-                        colour: Colour::Palette(1),
-                    },
-                ],
-            }],
-            (720, 460),
-        )?;
+    fn run(&self, cell: &Cell, seed: Seed) -> Result<Timing, AgentError> {
+        run(cell, seed)
+    }
+
+    fn section(&self, mode: Mode, done: &[Done<Self>], dir: &Path) -> Result<ReportSection, Error> {
+        let (runs, episodes) = config(mode);
+        let rows = LENGTHS
+            .iter()
+            .map(|&length| Row::of(length, done))
+            .collect::<Result<Vec<_>, String>>()
+            .map_err(report_error(self.id()))?;
+        let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.length, r.mean_s)).collect();
+        let fit = linear_fit(&points);
         Ok(ReportSection {
             id: self.id().into(),
             title: self.title().into(),
-            computed: "The ch. 4 navigation world: eps-greedy behaviour (eps 0.1) on the primary task, the secondary task learned by Q-learning plus transition-sequence replay with m_b = m_t = m and n_v = 50, the libraries replayed in full at every episode end (Alg. 5). The wall time of each whole episode (behaviour, both online updates, Alg. 3 and 4 bookkeeping, Alg. 5 replay) is measured with a monotonic clock in one thread and averaged over the run's episodes. **These are timings, not seeded results**: they depend on the machine and its load, and were measured on the 2-core machine that runs CI. `cargo xtask bench` (benches/sequences.rs in crate replay) measures the same cost with criterion. Theta_b and Theta_t hold the transitions of the current episode only (the window is cleared at each episode end), so a sequence is never longer than the episode that made it: once m exceeds the behaviour steps per episode, a longer m adds nothing, and the time levels off. The cost per replay update is what grows linearly (the criterion benchmark, with episodes as long as m, shows it).".into(),
+            computed: COMPUTED.into(),
             runs: format!("{runs} runs x {episodes} episodes per length (thesis: 30 runs)"),
-            comparison,
+            comparison: comparison(&rows, &fit, runs, episodes),
             tables: vec![],
-            claims,
-            figures,
-            files,
+            claims: claims(&rows, &fit),
+            figures: vec![write_timing_figure(&rows, &fit, runs, dir)?],
+            files: write_timing_series(self.id(), &rows, dir)?,
         })
     }
 }
+
+/// The timings of one sequence length, over its runs.
+struct Row {
+    /// The length m.
+    length: f64,
+    /// Mean and standard deviation of the time per episode, seconds.
+    mean_s: f64,
+    sd_s: f64,
+    /// Mean replay updates per episode.
+    updates: f64,
+    /// Runs.
+    runs: usize,
+    /// Mean behaviour steps per episode.
+    steps: f64,
+}
+
+impl Row {
+    fn of(length: usize, done: &[Done<ReplayTiming>]) -> Result<Self, String> {
+        let timings: Vec<&Timing> = done
+            .iter()
+            .filter(|(c, _)| c.length == length)
+            .map(|(_, t)| t)
+            .collect();
+        if timings.is_empty() {
+            return Err(format!("no cells for m = {length}"));
+        }
+        let times: Vec<f64> = timings.iter().map(|t| t.mean_s).collect();
+        let (mean_s, sd_s) = mean_sd(&times);
+        Ok(Row {
+            length: length as f64,
+            mean_s,
+            sd_s,
+            updates: mean(timings.iter().map(|t| t.updates)),
+            runs: timings.len(),
+            steps: mean(timings.iter().map(|t| t.steps)),
+        })
+    }
+}
+
+/// Time, replay updates and steps per episode for each length, and the
+/// least-squares line through the times.
+fn comparison(rows: &[Row], fit: &LinearFit, runs: u32, episodes: u32) -> MdTable {
+    let mut comparison = MdTable::new(
+        format!(
+            "Wall time per episode (mean +- sd over {runs} runs of {episodes} episodes each; one thread), replay updates per episode. Thesis: Fig. 4.8 only, up to about {THESIS_S_AT_2000} s per episode at length 2000 on an Intel i7 at 2.7 GHz."
+        ),
+        &[
+            "sequence length m",
+            "time per episode",
+            "replay updates per episode",
+            "behaviour steps per episode",
+            "runs",
+        ],
+    );
+    for r in rows {
+        comparison.push(vec![
+            format!("{}", r.length),
+            format!(
+                "{} ms +- {} ms",
+                sig(r.mean_s * 1e3, 3),
+                sig(r.sd_s * 1e3, 2)
+            ),
+            sig(r.updates, 3),
+            sig(r.steps, 3),
+            r.runs.to_string(),
+        ]);
+    }
+    comparison.push(vec![
+        "linear fit".into(),
+        format!(
+            "{} ms + {} us x m, R^2 = {}",
+            sig(fit.intercept * 1e3, 3),
+            sig(fit.slope * 1e6, 3),
+            sig(fit.r_squared, 4)
+        ),
+        String::new(),
+        String::new(),
+        String::new(),
+    ]);
+    comparison
+}
+
+/// Linear growth, and at most the thesis's time at length 2000.
+fn claims(rows: &[Row], fit: &LinearFit) -> Vec<Claim> {
+    let at_2000 = rows.last().map_or(f64::NAN, |r| r.mean_s);
+    vec![
+        Claim::new(
+            "the computation time per episode grows linearly with the sequence length",
+            "a straight line through the mean times has R^2 >= 0.95",
+            fit.r_squared >= 0.95,
+            format!("R^2 = {}", sig(fit.r_squared, 4)),
+        ),
+        Claim::new(
+            "replaying sequences of length 2000 costs up to about 750 s per episode (i7, 2.7 GHz)",
+            "ours is at most the thesis's time (a different machine and implementation: the ratio is what is reported)",
+            at_2000 <= THESIS_S_AT_2000,
+            format!(
+                "{} ms per episode at m = 2000, {} times less than 750 s",
+                sig(at_2000 * 1e3, 3),
+                sig(THESIS_S_AT_2000 / at_2000, 3)
+            ),
+        ),
+    ]
+}
+
+/// The lengths and the mean times in ms.
+fn lengths_and_ms(rows: &[Row]) -> (Vec<f64>, Vec<f64>) {
+    rows.iter().map(|r| (r.length, r.mean_s * 1e3)).unzip()
+}
+
+/// `time_per_episode.csv` and `.json`.
+fn write_timing_series(target: &str, rows: &[Row], dir: &Path) -> Result<Vec<String>, Error> {
+    let (xs, ms) = lengths_and_ms(rows);
+    let sds: Vec<f64> = rows.iter().map(|r| r.sd_s * 1e3).collect();
+    let ups: Vec<f64> = rows.iter().map(|r| r.updates).collect();
+    let table = Table::from_columns(&[
+        ("sequence_length", xs.as_slice()),
+        ("ms_per_episode", ms.as_slice()),
+        ("sd_ms", sds.as_slice()),
+        ("replay_updates_per_episode", ups.as_slice()),
+    ]);
+    write_series(target, dir, "time_per_episode", table)
+}
+
+/// `fig4_8.svg`: the mean times and the least-squares line.
+fn write_timing_figure(
+    rows: &[Row],
+    fit: &LinearFit,
+    runs: u32,
+    dir: &Path,
+) -> Result<FigureRef, Error> {
+    let (xs, ms) = lengths_and_ms(rows);
+    let plot = LinePlot::new(
+        "F4.8: time per episode",
+        "sequence length m = m_b = m_t",
+        "ms per episode",
+        vec![
+            Series::markers("measured", xy(&xs, &ms), Colour::Palette(0)),
+            Series::line(
+                "linear fit",
+                xs.iter().map(|&x| (x, fit.at(x) * 1e3)),
+                Colour::Palette(1),
+            ),
+        ],
+    )
+    .starting_at_zero();
+    write_figure(
+        dir,
+        "fig4_8.svg",
+        format!(
+            "wall time per episode against sequence length, mean over {runs} runs, and the least-squares line"
+        ),
+        &[plot],
+        (720, 460),
+    )
+}
+
+/// What was timed, and why these are not seeded results.
+const COMPUTED: &str = "The ch. 4 navigation world: eps-greedy behaviour (eps 0.1) on the primary task, the secondary task learned by Q-learning plus transition-sequence replay with m_b = m_t = m and n_v = 50, the libraries replayed in full at every episode end (Alg. 5). The wall time of each whole episode (behaviour, both online updates, Alg. 3 and 4 bookkeeping, Alg. 5 replay) is measured with a monotonic clock in one thread and averaged over the run's episodes. **These are timings, not seeded results**: they depend on the machine and its load, and were measured on the 2-core machine that runs CI. `cargo xtask bench` (benches/sequences.rs in crate replay) measures the same cost with criterion. Theta_b and Theta_t hold the transitions of the current episode only (the window is cleared at each episode end), so a sequence is never longer than the episode that made it: once m exceeds the behaviour steps per episode, a longer m adds nothing, and the time levels off. The cost per replay update is what grows linearly (the criterion benchmark, with episodes as long as m, shows it).";

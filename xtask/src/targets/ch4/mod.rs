@@ -5,4 +5,5 @@
 pub mod f4_4;
 pub mod f4_5;
 pub mod f4_8;
+pub mod learners;
 pub mod worlds;

@@ -3,6 +3,8 @@
 //! Every verdict is computed from the cells; the thresholds below are the
 //! criteria, stated in the report next to each verdict.
 
+use agents::stats::range;
+
 use super::{CellConfig, CellData};
 use crate::reproduce::Claim;
 use crate::reproduce::format::{percent, sci, sig};
@@ -66,6 +68,19 @@ pub fn max_derivative_discrepancy(run: &Run) -> (f64, f64) {
         })
 }
 
+/// The largest of [`max_derivative_discrepancy`] over `runs`, with the N
+/// and the GT where it occurs (`-inf` and NaNs for no runs).
+pub fn worst_derivative_discrepancy(runs: &[Run]) -> (f64, f64, f64) {
+    runs.iter()
+        .map(|r| {
+            let (x, n) = max_derivative_discrepancy(r);
+            (x, n, r.0.gt)
+        })
+        .fold((f64::NEG_INFINITY, f64::NAN, f64::NAN), |b, x| {
+            if x.0 > b.0 { x } else { b }
+        })
+}
+
 /// Flatness of the derivative in `run`: (movement over the tail / total
 /// movement, movement over the tail / value at the end of the range, N
 /// where the tail starts).
@@ -73,17 +88,9 @@ pub fn tail_flatness(run: &Run) -> (f64, f64, f64) {
     let d = &run.1;
     let n_end = d.n.last().copied().unwrap_or(0.0);
     let start = n_end * (1.0 - TAIL_FRACTION);
-    let range = |xs: &mut dyn Iterator<Item = f64>| {
-        let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
-            (lo.min(x), hi.max(x))
-        });
-        hi - lo
-    };
-    let total = range(&mut d.de_fd.iter().copied());
+    let total = range(d.de_fd.iter().copied());
     let tail = range(
-        &mut d
-            .n
-            .iter()
+        d.n.iter()
             .zip(&d.de_fd)
             .filter(|(n, _)| **n >= start)
             .map(|(_, x)| *x),
@@ -206,15 +213,7 @@ fn closed_form_derivative(runs: &[Run]) -> Claim {
     if runs.is_empty() {
         return no_data(statement, criterion);
     }
-    let (worst, at_n, gt) = runs
-        .iter()
-        .map(|r| {
-            let (x, n) = max_derivative_discrepancy(r);
-            (x, n, r.0.gt)
-        })
-        .fold((f64::NEG_INFINITY, f64::NAN, f64::NAN), |b, x| {
-            if x.0 > b.0 { x } else { b }
-        });
+    let (worst, at_n, gt) = worst_derivative_discrepancy(runs);
     let held = worst < DERIVATIVE_TOLERANCE;
     let evidence = format!(
         "largest discrepancy {} (GT {gt}, N = {at_n})",

@@ -17,11 +17,12 @@ use rl_core::seed::Seed;
 use serde::{Deserialize, Serialize};
 
 use crate::Error;
-use crate::reproduce::figure::{self, Colour, Legend, LinePlot, Series, Style};
+use crate::reproduce::figure::{Colour, Legend, LinePlot, Series, Style, write_figure};
 use crate::reproduce::format::{sci, sig};
+use crate::reproduce::report::report_error;
 use crate::reproduce::table::Table;
-use crate::reproduce::target::{from_json, to_json};
-use crate::reproduce::{CellOutput, CellSpec, FigureRef, MdTable, Mode, ReportSection, Target};
+use crate::reproduce::{FigureRef, MdTable, Mode, ReportSection};
+use crate::targets::common::{Done, Experiment, write_series};
 use growth::{GrowthRule, de_amax_square, e_amax_multiply, e_amax_square};
 
 /// The growth thresholds plotted (the thesis uses GT = 0.3 in its
@@ -176,7 +177,16 @@ fn check_lengths(d: &CellData) -> Result<(), String> {
     }
 }
 
-impl Target for SomGrowthBound {
+/// The id of the cell of growth threshold `gt`.
+fn cell_id(gt: f64) -> String {
+    format!("gt={gt}")
+}
+
+impl Experiment for SomGrowthBound {
+    type Cell = CellConfig;
+    type Output = CellData;
+    type RunError = String;
+
     fn id(&self) -> &'static str {
         "F5.2"
     }
@@ -185,108 +195,99 @@ impl Target for SomGrowthBound {
         "SOM growth bound e_amax and its derivative vs map size"
     }
 
-    fn cells(&self, _mode: Mode) -> Result<Vec<CellSpec>, Error> {
+    fn grid(&self, _mode: Mode) -> Vec<(String, CellConfig)> {
         GROWTH_THRESHOLDS
             .iter()
-            .map(|&gt| CellSpec::new(format!("gt={gt}"), &config_for(gt)))
+            .map(|&gt| (cell_id(gt), config_for(gt)))
             .collect()
     }
 
-    fn run_cell(&self, cell: &CellSpec, _seed: Seed) -> Result<CellOutput, Error> {
-        let config: CellConfig = cell.config_as()?;
-        let data = compute(&config).map_err(|message| Error::Cell {
-            target: self.id().to_string(),
-            cell: cell.id.clone(),
-            message,
-        })?;
-        to_json("F5.2 cell output", &data)
+    fn run(&self, cell: &CellConfig, _seed: Seed) -> Result<CellData, String> {
+        compute(cell)
     }
 
-    fn report(
+    fn section(
         &self,
         _mode: Mode,
-        cells: &[(CellSpec, CellOutput)],
-        out_dir: &Path,
+        done: &[Done<Self>],
+        dir: &Path,
     ) -> Result<ReportSection, Error> {
-        let report_err = |message: String| Error::Report {
-            target: self.id().to_string(),
-            message,
-        };
-        let mut runs: Vec<claims::Run> = Vec::with_capacity(cells.len());
-        for (spec, output) in cells {
-            let config: CellConfig = spec.config_as()?;
-            let data: CellData = from_json(&format!("output of cell {}", spec.id), output)?;
-            check_lengths(&data).map_err(|m| report_err(format!("cell {}: {m}", spec.id)))?;
-            runs.push((config, data));
+        let report_err = report_error(self.id());
+        for (c, d) in done {
+            check_lengths(d).map_err(|m| report_err(format!("cell {}: {m}", cell_id(c.gt))))?;
         }
-        if runs.is_empty() {
+        if done.is_empty() {
             return Err(report_err("no cells".into()));
         }
-
-        let mut files = Vec::new();
-        files.extend(
-            square_table(&runs)
-                .map_err(report_err)?
-                .write(out_dir, "square_growth")?,
-        );
-        files.extend(
-            multiply_table(&runs)
-                .map_err(report_err)?
-                .write(out_dir, "multiply_growth")?,
-        );
-        let figures = vec![
-            FigureRef {
-                file: "fig5_2.svg".into(),
-                caption: "e_amax (left) and d e_amax/dN (right) vs N for square growth; \
-                          markers: central differences of eq. 5.4"
-                    .into(),
-            },
-            FigureRef {
-                file: "multiply_rule.svg".into(),
-                caption: "e_amax vs K for N' = K N (the same for every N); it tends to GT".into(),
-            },
-        ];
-        figure::write_svg(
-            &out_dir.join(&figures[0].file),
-            &fig5_2_panels(&runs),
-            (560, 420),
-        )?;
-        figure::write_svg(
-            &out_dir.join(&figures[1].file),
-            &[multiply_panel(&runs)],
-            (640, 420),
-        )?;
-
-        let claims = claims::evaluate(&runs);
-        let gts: Vec<String> = runs.iter().map(|(c, _)| c.gt.to_string()).collect();
-        let (n_max, k_max) = (runs[0].0.n_max, runs[0].0.k_max);
-        let computed = format!(
-            "Eq. 5.4, e_amax = N' GT / (N' - N), with square growth N' = (sqrt N + 1)^2 at every \
-             integer N in 1..={n_max} (N treated as continuous), for GT in {{{}}}. Its derivative \
-             both from the thesis's closed form GT (1 + sqrt N) / (1 + 2 sqrt N)^2 and by central \
-             differences of eq. 5.4 (step h = {} N). The rule N' = K N for every integer K in \
-             2..={k_max} over the same N.",
-            gts.join(", "),
-            sci(runs[0].0.fd_rel_step, 1)
-        );
-        let runs_text = format!(
-            "analytic, no randomness: {} cells (one per GT), each {n_max} values of N and {} \
-             values of K; quick and full mode are identical",
-            runs.len(),
-            k_max - 1
-        );
+        let runs: &[claims::Run] = done;
+        let mut files = write_series(self.id(), dir, "square_growth", square_table(runs))?;
+        files.extend(write_series(
+            self.id(),
+            dir,
+            "multiply_growth",
+            multiply_table(runs),
+        )?);
         Ok(ReportSection {
             id: self.id().to_string(),
             title: self.title().to_string(),
-            computed,
-            runs: runs_text,
-            comparison: comparison(&runs),
-            tables: vec![values_table(&runs)],
-            claims,
-            figures,
+            computed: computed(runs),
+            runs: runs_text(runs),
+            comparison: comparison(runs),
+            tables: vec![values_table(runs)],
+            claims: claims::evaluate(runs),
+            figures: write_figures(runs, dir)?,
             files,
         })
     }
+}
+
+/// What was evaluated: eq. 5.4, its derivative two ways, and the rule
+/// N' = K N.
+fn computed(runs: &[claims::Run]) -> String {
+    let gts: Vec<String> = runs.iter().map(|(c, _)| c.gt.to_string()).collect();
+    let (n_max, k_max) = (runs[0].0.n_max, runs[0].0.k_max);
+    format!(
+        "Eq. 5.4, e_amax = N' GT / (N' - N), with square growth N' = (sqrt N + 1)^2 at every \
+         integer N in 1..={n_max} (N treated as continuous), for GT in {{{}}}. Its derivative \
+         both from the thesis's closed form GT (1 + sqrt N) / (1 + 2 sqrt N)^2 and by central \
+         differences of eq. 5.4 (step h = {} N). The rule N' = K N for every integer K in \
+         2..={k_max} over the same N.",
+        gts.join(", "),
+        sci(runs[0].0.fd_rel_step, 1)
+    )
+}
+
+/// What the numbers rest on: analytic cells, one per GT.
+fn runs_text(runs: &[claims::Run]) -> String {
+    let (n_max, k_max) = (runs[0].0.n_max, runs[0].0.k_max);
+    format!(
+        "analytic, no randomness: {} cells (one per GT), each {n_max} values of N and {} \
+         values of K; quick and full mode are identical",
+        runs.len(),
+        k_max - 1
+    )
+}
+
+/// `fig5_2.svg` (e_amax and its derivative vs N) and `multiply_rule.svg`
+/// (e_amax vs K).
+fn write_figures(runs: &[claims::Run], dir: &Path) -> Result<Vec<FigureRef>, Error> {
+    Ok(vec![
+        write_figure(
+            dir,
+            "fig5_2.svg",
+            "e_amax (left) and d e_amax/dN (right) vs N for square growth; \
+             markers: central differences of eq. 5.4",
+            &fig5_2_panels(runs),
+            (560, 420),
+        )?,
+        write_figure(
+            dir,
+            "multiply_rule.svg",
+            "e_amax vs K for N' = K N (the same for every N); it tends to GT",
+            &[multiply_panel(runs)],
+            (640, 420),
+        )?,
+    ])
 }
 
 /// The run whose values the table shows: GT = [`TABLE_GT`] if present.
@@ -298,37 +299,28 @@ fn table_run(runs: &[claims::Run]) -> &claims::Run {
 
 fn comparison(runs: &[claims::Run]) -> MdTable {
     let mut t = MdTable::new("", &["quantity", "thesis", "ours", "runs"]);
-    let (worst, _) = runs.iter().map(claims::max_derivative_discrepancy).fold(
-        (f64::NEG_INFINITY, f64::NAN),
-        |b, x| if x.0 > b.0 { x } else { b },
-    );
+    let (worst, _, _) = claims::worst_derivative_discrepancy(runs);
     let (c, d) = table_run(runs);
     let last = d.n.len() - 1;
     let k_last = d.k.len() - 1;
     let over_n = format!("analytic: {} values of N", d.n.len());
     let over_k = format!("analytic: {} values of K x {} of N", d.k.len(), d.n.len());
-    t.push(vec![
-        format!("e_amax vs N, square growth, GT = {}", c.gt),
-        "figure only (Fig. 5.2)".into(),
-        format!(
-            "{} at N = 1 rising to {} at N = {} (values below)",
-            sig(d.e_amax[0], 4),
-            sig(d.e_amax[last], 4),
-            d.n[last]
-        ),
-        over_n.clone(),
-    ]);
-    t.push(vec![
-        format!("d e_amax/dN vs N, square growth, GT = {}", c.gt),
-        "figure only (Fig. 5.2)".into(),
-        format!(
-            "{} at N = 1 falling to {} at N = {}",
-            sig(d.de_fd[0], 4),
-            sig(d.de_fd[last], 4),
-            d.n[last]
-        ),
-        over_n,
-    ]);
+    // A series over N at GT = TABLE_GT: where it starts and ends.
+    let over_n_row = |quantity: &str, ys: &[f64], trend: &str, note: &str| {
+        vec![
+            format!("{quantity} vs N, square growth, GT = {}", c.gt),
+            "figure only (Fig. 5.2)".into(),
+            format!(
+                "{} at N = 1 {trend} to {} at N = {}{note}",
+                sig(ys[0], 4),
+                sig(ys[last], 4),
+                d.n[last]
+            ),
+            over_n.clone(),
+        ]
+    };
+    t.push(over_n_row("e_amax", &d.e_amax, "rising", " (values below)"));
+    t.push(over_n_row("d e_amax/dN", &d.de_fd, "falling", ""));
     t.push(vec![
         "closed-form derivative vs central differences of eq. 5.4".into(),
         "closed form only".into(),
@@ -388,12 +380,13 @@ fn values_table(runs: &[claims::Run]) -> MdTable {
     t
 }
 
+/// Per GT and N: eq. 5.4 with square growth, its closed form, and both
+/// derivatives.
 fn square_table(runs: &[claims::Run]) -> Result<Table, String> {
-    let mut cols: [Vec<f64>; 8] = Default::default();
-    for (c, d) in runs {
-        for i in 0..d.n.len() {
+    let rows = runs.iter().flat_map(|(c, d)| {
+        (0..d.n.len()).map(move |i| {
             let n = d.n[i];
-            let row = [
+            vec![
                 c.gt,
                 n,
                 GrowthRule::SQUARE.next(n),
@@ -402,12 +395,9 @@ fn square_table(runs: &[claims::Run]) -> Result<Table, String> {
                 d.de_closed[i],
                 d.de_fd[i],
                 (d.de_closed[i] - d.de_fd[i]).abs() / d.de_closed[i],
-            ];
-            for (col, x) in cols.iter_mut().zip(row) {
-                col.push(x);
-            }
-        }
-    }
+            ]
+        })
+    });
     let names = [
         "gt",
         "n",
@@ -418,19 +408,14 @@ fn square_table(runs: &[claims::Run]) -> Result<Table, String> {
         "de_fd",
         "rel_discrepancy",
     ];
-    let columns: Vec<(&str, &[f64])> = names
-        .iter()
-        .copied()
-        .zip(cols.iter().map(Vec::as_slice))
-        .collect();
-    Table::from_columns(&columns)
+    Table::from_rows(&names, rows)
 }
 
+/// Per GT and K: eq. 5.4 with `N' = K N` and how constant it is over N.
 fn multiply_table(runs: &[claims::Run]) -> Result<Table, String> {
-    let mut cols: [Vec<f64>; 7] = Default::default();
-    for (c, d) in runs {
-        for i in 0..d.k.len() {
-            let row = [
+    let rows = runs.iter().flat_map(|(c, d)| {
+        (0..d.k.len()).map(move |i| {
+            vec![
                 c.gt,
                 f64::from(d.k[i]),
                 d.k_e_amax[i],
@@ -438,12 +423,9 @@ fn multiply_table(runs: &[claims::Run]) -> Result<Table, String> {
                 d.k_spread[i],
                 d.k_formula_err[i],
                 d.k_de_fd[i],
-            ];
-            for (col, x) in cols.iter_mut().zip(row) {
-                col.push(x);
-            }
-        }
-    }
+            ]
+        })
+    });
     let names = [
         "gt",
         "k",
@@ -453,12 +435,7 @@ fn multiply_table(runs: &[claims::Run]) -> Result<Table, String> {
         "formula_err",
         "scaled_de_fd",
     ];
-    let columns: Vec<(&str, &[f64])> = names
-        .iter()
-        .copied()
-        .zip(cols.iter().map(Vec::as_slice))
-        .collect();
-    Table::from_columns(&columns)
+    Table::from_rows(&names, rows)
 }
 
 /// Every 25th N (and N = 1): where the finite-difference markers go.
@@ -470,11 +447,12 @@ fn marker_indices(d: &CellData) -> impl Iterator<Item = usize> + '_ {
 }
 
 fn fig5_2_panels(runs: &[claims::Run]) -> [LinePlot; 2] {
-    let line = |i: usize, c: &CellConfig, d: &CellData, ys: &[f64]| Series {
-        label: format!("GT = {}", c.gt),
-        points: d.n.iter().copied().zip(ys.iter().copied()).collect(),
-        style: Style::Line,
-        colour: Colour::Palette(i),
+    let line = |i: usize, c: &CellConfig, d: &CellData, ys: &[f64]| {
+        Series::line(
+            format!("GT = {}", c.gt),
+            d.n.iter().copied().zip(ys.iter().copied()),
+            Colour::Palette(i),
+        )
     };
     let mut left = Vec::new();
     let mut right = Vec::new();
@@ -495,24 +473,22 @@ fn fig5_2_panels(runs: &[claims::Run]) -> [LinePlot; 2] {
         });
     }
     [
-        LinePlot {
-            title: "e_amax = N' GT / (N' - N), N' = (sqrt N + 1)^2".into(),
-            x_label: "N (number of SOM nodes)".into(),
-            y_label: "e_amax".into(),
-            log_x: false,
-            y_from_zero: true,
-            legend: Legend::UpperLeft,
-            series: left,
-        },
-        LinePlot {
-            title: "d e_amax / dN = GT (1 + sqrt N) / (1 + 2 sqrt N)^2".into(),
-            x_label: "N (number of SOM nodes)".into(),
-            y_label: "d e_amax / dN".into(),
-            log_x: false,
-            y_from_zero: true,
-            legend: Legend::UpperRight,
-            series: right,
-        },
+        LinePlot::new(
+            "e_amax = N' GT / (N' - N), N' = (sqrt N + 1)^2",
+            "N (number of SOM nodes)",
+            "e_amax",
+            left,
+        )
+        .starting_at_zero()
+        .legend_at(Legend::UpperLeft),
+        LinePlot::new(
+            "d e_amax / dN = GT (1 + sqrt N) / (1 + 2 sqrt N)^2",
+            "N (number of SOM nodes)",
+            "d e_amax / dN",
+            right,
+        )
+        .starting_at_zero()
+        .legend_at(Legend::UpperRight),
     ]
 }
 
@@ -520,32 +496,31 @@ fn multiply_panel(runs: &[claims::Run]) -> LinePlot {
     let series = runs
         .iter()
         .enumerate()
-        .map(|(i, (c, d))| Series {
-            label: format!("GT = {}", c.gt),
-            points: d
-                .k
-                .iter()
-                .map(|&k| f64::from(k))
-                .zip(d.k_e_amax.iter().copied())
-                .collect(),
-            style: Style::Line,
-            colour: Colour::Palette(i),
+        .map(|(i, (c, d))| {
+            Series::line(
+                format!("GT = {}", c.gt),
+                d.k.iter()
+                    .map(|&k| f64::from(k))
+                    .zip(d.k_e_amax.iter().copied()),
+                Colour::Palette(i),
+            )
         })
         .collect();
-    LinePlot {
-        title: "N' = K N: e_amax = K GT / (K - 1)".into(),
-        x_label: "K (growth factor, log scale)".into(),
-        y_label: "e_amax".into(),
-        log_x: true,
-        y_from_zero: true,
-        legend: Legend::UpperRight,
+    LinePlot::new(
+        "N' = K N: e_amax = K GT / (K - 1)",
+        "K (growth factor, log scale)",
+        "e_amax",
         series,
-    }
+    )
+    .logarithmic_x()
+    .starting_at_zero()
+    .legend_at(Legend::UpperRight)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::reproduce::{CellSpec, Target};
 
     #[test]
     fn cells_are_one_per_gt_and_mode_independent() {
