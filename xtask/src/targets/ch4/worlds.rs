@@ -5,9 +5,7 @@
 
 use agents::primary::PrimaryOutput;
 use agents::secondary::{SecondaryOutput, SecondaryRun, TwoTasks};
-use agents::{
-    AgentConfig, AgentError, BudgetRule, LearnerConfig, ReplayConfig, ReplayLearnerConfig,
-};
+use agents::{AgentConfig, AgentError, LearnerConfig, ReplayConfig, ReplayLearnerConfig};
 use evobot_sim::mountain_car::MountainCarVariant;
 use evobot_sim::nav_grid::{Cell, CellGoal, NavFeatures, NavGrid};
 use replay::ReplayOrder;
@@ -41,36 +39,15 @@ pub fn learner() -> LearnerConfig {
 /// Transition-sequence replay with memory `m`, replayed in `order`,
 /// exhausting its libraries at each episode end (Alg. 5).
 pub fn sequences(name: impl Into<String>, m: Memory, order: ReplayOrder) -> ReplayLearnerConfig {
-    ReplayLearnerConfig {
-        name: name.into(),
-        strategy: ReplayConfig::sequences(m.m_b, m.m_t, m.n_v, order),
-        budget: BudgetRule::Exhaust,
-    }
+    ReplayLearnerConfig::sequences(name, m.m_b, m.m_t, m.n_v, order)
 }
 
-/// The four strategies of Fig. 4.4, 4.5 and 4.7 in output order: the
-/// default transition sequences (the budget leader), uniform and
-/// prioritized replay (exponent 1) with buffers of `capacity` at the
-/// leader's budget, and no replay.
+/// The four strategies of Fig. 4.4, 4.5 and 4.7
+/// ([`ReplayLearnerConfig::compared_strategies`]): the default transition
+/// sequences lead the budget; uniform and prioritized replay over
+/// `capacity` transitions follow it; no replay.
 pub fn compared_strategies(capacity: usize) -> Vec<ReplayLearnerConfig> {
-    vec![
-        sequences("transition sequences", DEFAULT_MEMORY, ReplayOrder::Forward),
-        ReplayLearnerConfig {
-            name: "uniform".into(),
-            strategy: ReplayConfig::uniform(capacity),
-            budget: BudgetRule::SameAs(0),
-        },
-        ReplayLearnerConfig {
-            name: "prioritized".into(),
-            strategy: ReplayConfig::prioritized(capacity),
-            budget: BudgetRule::SameAs(0),
-        },
-        ReplayLearnerConfig {
-            name: "none".into(),
-            strategy: ReplayConfig::None,
-            budget: BudgetRule::Updates(0),
-        },
-    ]
+    ReplayLearnerConfig::compared_strategies(capacity)
 }
 
 /// The learners of a secondary-task run: [`compared_strategies`], one
@@ -202,4 +179,18 @@ pub fn buffer_capacity(config: &AgentConfig) -> usize {
             _ => None,
         })
         .unwrap_or(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_compared_sequences_learner_has_the_default_memory() {
+        let s = compared_strategies(10);
+        assert_eq!(
+            s[0].strategy,
+            sequences("", DEFAULT_MEMORY, ReplayOrder::Forward).strategy
+        );
+    }
 }
