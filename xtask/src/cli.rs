@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
+use crate::reproduce::shard::Shard;
 use crate::reproduce::{Mode, Options};
 
 /// The root seed used when `--seed` is not given.
@@ -27,15 +28,21 @@ pub struct Cli {
 pub enum Command {
     /// Recompute the thesis's figures and tables and write a report.
     Reproduce(ReproduceArgs),
+    /// Merge the outputs of `reproduce --shard` into the files one run
+    /// writes.
+    Merge(MergeArgs),
+    /// Write (and submit) SLURM scripts that run the matrix as an array of
+    /// shards plus a merge job; or show a sharded run's progress.
+    Slurm(SlurmArgs),
     /// Run every property test (`prop_*`) with many cases, in release mode.
     Proptest(ProptestArgs),
     /// Run `cargo bench --workspace`, passing extra arguments through.
     Bench(BenchArgs),
 }
 
-/// Arguments of `cargo xtask reproduce`.
-#[derive(Debug, Args)]
-pub struct ReproduceArgs {
+/// Which matrix of cells: mode, targets and seed.
+#[derive(Debug, Clone, Args)]
+pub struct MatrixArgs {
     /// Few runs per configuration, for CI (the default).
     #[arg(long, conflicts_with = "full")]
     pub quick: bool,
@@ -46,13 +53,40 @@ pub struct ReproduceArgs {
     /// comma separated.
     #[arg(long, value_name = "ID", num_args = 1.., value_delimiter = ',')]
     pub only: Vec<String>,
-    /// Worker threads [default: available parallelism].
-    #[arg(long, value_name = "N", value_parser = parse_jobs)]
-    pub jobs: Option<NonZeroUsize>,
     /// Root seed; every cell's seed derives from it, the target id and the
     /// cell id.
     #[arg(long, value_name = "S", default_value_t = DEFAULT_SEED)]
     pub seed: u64,
+}
+
+impl MatrixArgs {
+    /// The mode asked for.
+    pub fn mode(&self) -> Mode {
+        if self.full { Mode::Full } else { Mode::Quick }
+    }
+
+    /// The same matrix as command-line arguments (for scripts).
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = vec![if self.full { "--full" } else { "--quick" }.to_string()];
+        if !self.only.is_empty() {
+            a.push("--only".into());
+            a.push(self.only.join(","));
+        }
+        a.push("--seed".into());
+        a.push(self.seed.to_string());
+        a
+    }
+}
+
+/// Arguments of `cargo xtask reproduce`.
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Mode, targets and seed.
+    #[command(flatten)]
+    pub matrix: MatrixArgs,
+    /// Worker threads [default: available parallelism].
+    #[arg(long, value_name = "N", value_parser = parse_jobs)]
+    pub jobs: Option<NonZeroUsize>,
     /// Output directory (cells, series, figures, report).
     #[arg(long, value_name = "DIR", default_value = "results")]
     pub out: PathBuf,
@@ -62,24 +96,116 @@ pub struct ReproduceArgs {
     /// List the registered targets and exit.
     #[arg(long)]
     pub list: bool,
+    /// Run only shard K of N (0-based) of the matrix and write its cells
+    /// and `shard.json`; `cargo xtask merge` builds the report.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
 }
 
 impl ReproduceArgs {
     /// The harness options these arguments ask for, with progress shown.
     pub fn into_options(self) -> Options {
-        let jobs = self
-            .jobs
-            .unwrap_or_else(|| std::thread::available_parallelism().unwrap_or(NonZeroUsize::MIN));
-        Options {
-            mode: if self.full { Mode::Full } else { Mode::Quick },
-            only: self.only,
-            jobs,
-            seed: self.seed,
-            out: self.out,
-            summary: self.summary,
-            quiet: false,
-        }
+        options(&self.matrix, self.jobs, self.out, self.summary, self.shard)
     }
+}
+
+/// The harness options for a matrix, with progress shown.
+fn options(
+    matrix: &MatrixArgs,
+    jobs: Option<NonZeroUsize>,
+    out: PathBuf,
+    summary: Option<PathBuf>,
+    shard: Option<Shard>,
+) -> Options {
+    let jobs =
+        jobs.unwrap_or_else(|| std::thread::available_parallelism().unwrap_or(NonZeroUsize::MIN));
+    Options {
+        mode: matrix.mode(),
+        only: matrix.only.clone(),
+        jobs,
+        seed: matrix.seed,
+        out,
+        summary,
+        quiet: false,
+        shard,
+    }
+}
+
+/// Arguments of `cargo xtask merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Mode, targets and seed: those the shards ran.
+    #[command(flatten)]
+    pub matrix: MatrixArgs,
+    /// Threads for the report [default: available parallelism].
+    #[arg(long, value_name = "N", value_parser = parse_jobs)]
+    pub jobs: Option<NonZeroUsize>,
+    /// Also copy report.md to this path.
+    #[arg(long, value_name = "PATH")]
+    pub summary: Option<PathBuf>,
+    /// The merged output directory.
+    #[arg(value_name = "OUT")]
+    pub out: PathBuf,
+    /// The shards' output directories.
+    #[arg(value_name = "DIR", required = true, num_args = 1..)]
+    pub dirs: Vec<PathBuf>,
+}
+
+impl MergeArgs {
+    /// The harness options of the merged run.
+    pub fn options(&self) -> Options {
+        options(
+            &self.matrix,
+            self.jobs,
+            self.out.clone(),
+            self.summary.clone(),
+            None,
+        )
+    }
+}
+
+/// Arguments of `cargo xtask slurm`.
+#[derive(Debug, Args)]
+pub struct SlurmArgs {
+    /// Mode, targets and seed.
+    #[command(flatten)]
+    pub matrix: MatrixArgs,
+    /// Number of shards (array tasks).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10_000),
+          required_unless_present = "status")]
+    pub shards: Option<u32>,
+    /// Output directory: shards go to `DIR/shards/K`, the merged report to
+    /// `DIR`, the scripts and logs to `DIR/slurm`.
+    #[arg(long, value_name = "DIR", default_value = "results")]
+    pub out: PathBuf,
+    /// SLURM partition (`--partition`).
+    #[arg(long, value_name = "P")]
+    pub partition: Option<String>,
+    /// Time limit of each task (`--time`, e.g. 02:00:00).
+    #[arg(long, value_name = "T")]
+    pub time: Option<String>,
+    /// CPUs per task (`--cpus-per-task`); each shard runs that many threads.
+    #[arg(long, value_name = "C", default_value_t = 1,
+          value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub cpus: u32,
+    /// Memory per task (`--mem`, e.g. 4G).
+    #[arg(long, value_name = "M")]
+    pub mem: Option<String>,
+    /// Account (`--account`).
+    #[arg(long, value_name = "A")]
+    pub account: Option<String>,
+    /// Submit the scripts with `sbatch` (the merge job depends on the array
+    /// with `afterok`).
+    #[arg(long)]
+    pub submit: bool,
+    /// With `--submit`: wait until the merge job has ended, at most this
+    /// many seconds, and fail unless it completed.
+    #[arg(long, value_name = "SECONDS", requires = "submit")]
+    pub wait: Option<u64>,
+    /// Show how many cells of each target the shards under `--out` hold,
+    /// and exit.
+    #[arg(long)]
+    pub status: bool,
 }
 
 /// Arguments of `cargo xtask proptest`.

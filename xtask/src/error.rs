@@ -101,6 +101,46 @@ pub enum Error {
         #[source]
         source: rl_core::PersistError,
     },
+    /// A shard directory cannot be merged.
+    #[error("shard directory {}: {message}", dir.display())]
+    Shard {
+        /// The shard's output directory.
+        dir: PathBuf,
+        /// Why it was refused.
+        message: String,
+    },
+    /// Two shards disagree on a cell, or a shard holds a cell of another
+    /// matrix.
+    #[error("cell {cell}: {message}")]
+    MergeConflict {
+        /// `target/cell`.
+        cell: String,
+        /// What was found.
+        message: String,
+    },
+    /// Cells of the matrix are in none of the directories merged (or, with
+    /// `cached_only`, not in the cache).
+    #[error(
+        "{missing} of {total} cells are missing (first: {first}); shards not found: {absent_shards}"
+    )]
+    MissingCells {
+        /// Number of missing cells.
+        missing: usize,
+        /// Cells in the matrix.
+        total: usize,
+        /// Up to ten of them, `target/cell`.
+        first: String,
+        /// Shards `K/N` with no directory, or `none`.
+        absent_shards: String,
+    },
+    /// A SLURM command failed.
+    #[error("{command}: {message}")]
+    Slurm {
+        /// The command.
+        command: String,
+        /// Its output or status.
+        message: String,
+    },
     /// The worker thread pool could not be created.
     #[error("cannot start the worker threads")]
     ThreadPool(#[from] rayon::ThreadPoolBuildError),

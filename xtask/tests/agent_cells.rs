@@ -160,6 +160,7 @@ fn options(out: &Path, jobs: usize) -> Options {
         out: out.to_path_buf(),
         summary: None,
         quiet: true,
+        shard: None,
     }
 }
 

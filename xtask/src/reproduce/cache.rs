@@ -70,12 +70,18 @@ pub enum Lookup {
 
 /// Looks up the cell `expected` (whose output is ignored) at `path`.
 pub fn lookup(path: &Path, expected: &CellRecord) -> Lookup {
-    let bytes = match std::fs::read(path) {
-        Ok(b) => b,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Lookup::Missing,
-        Err(e) => return Lookup::Corrupt(format!("unreadable: {e}")),
-    };
-    let record: CellRecord = match serde_json::from_slice(&bytes) {
+    match std::fs::read(path) {
+        Ok(bytes) => lookup_bytes(&bytes, expected),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Lookup::Missing,
+        Err(e) => Lookup::Corrupt(format!("unreadable: {e}")),
+    }
+}
+
+/// Classifies the content `bytes` of a cell file against the cell
+/// `expected` (whose output is ignored): a hit, a stale record or a corrupt
+/// file (never [`Lookup::Missing`]).
+pub fn lookup_bytes(bytes: &[u8], expected: &CellRecord) -> Lookup {
+    let record: CellRecord = match serde_json::from_slice(bytes) {
         Ok(r) => r,
         Err(e) => return Lookup::Corrupt(format!("does not parse: {e}")),
     };
@@ -108,14 +114,19 @@ pub fn store(path: &Path, record: &CellRecord) -> Result<CellRecord, Error> {
     serde_json::from_slice(&bytes).map_err(|e| Error::json(what(), e))
 }
 
-/// Removes the temporary files that an atomic write leaves behind when its
-/// process is killed between creating and renaming them
-/// (`.<file>.<pid>.tmp`, see [`rl_core::persist::write_atomic`]) from
-/// `dir`, if the process that wrote them no longer runs. A temporary of a
-/// live process (another run writing the same directory) is left alone;
-/// where liveness cannot be told (no `/proc`), nothing is removed. Returns
-/// the number removed; a missing directory holds none.
-pub fn sweep_temporaries(dir: &Path) -> Result<usize, Error> {
+/// Removes the temporary files that an atomic write of one of the cell
+/// files `names` left in `dir` when its process was killed between creating
+/// and renaming them (`.<file>.<pid>.tmp`, see
+/// [`rl_core::persist::write_atomic`]), if that process no longer runs
+/// here. Temporaries of other files (another shard's cells, possibly
+/// written from another machine into a shared directory) and of live
+/// processes are left alone; where liveness cannot be told (no `/proc`),
+/// nothing is removed. Returns the number removed; a missing directory
+/// holds none.
+pub fn sweep_temporaries(
+    dir: &Path,
+    names: &std::collections::BTreeSet<String>,
+) -> Result<usize, Error> {
     let proc_fs = Path::new("/proc/self").exists();
     let entries = match std::fs::read_dir(dir) {
         Ok(e) => e,
@@ -125,11 +136,11 @@ pub fn sweep_temporaries(dir: &Path) -> Result<usize, Error> {
     let mut removed = 0;
     for entry in entries {
         let entry = entry.map_err(|e| Error::io(dir, e))?;
-        let name = entry.file_name();
-        let Some(pid) = temporary_pid(&name.to_string_lossy()) else {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some((file, pid)) = temporary_of(&name) else {
             continue;
         };
-        if proc_fs && !Path::new("/proc").join(pid.to_string()).exists() {
+        if proc_fs && names.contains(file) && !Path::new("/proc").join(pid.to_string()).exists() {
             let path = entry.path();
             std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
             removed += 1;
@@ -138,13 +149,15 @@ pub fn sweep_temporaries(dir: &Path) -> Result<usize, Error> {
     Ok(removed)
 }
 
-/// The writer's pid if `name` is an atomic writer's temporary
+/// The file and the writer's pid if `name` is an atomic writer's temporary
 /// `.<file>.<pid>.tmp`.
-fn temporary_pid(name: &str) -> Option<u32> {
+fn temporary_of(name: &str) -> Option<(&str, u32)> {
     let rest = name.strip_prefix('.')?.strip_suffix(".tmp")?;
     let (file, pid) = rest.rsplit_once('.')?;
-    (!file.is_empty()).then_some(())?;
-    pid.parse().ok()
+    if file.is_empty() {
+        return None;
+    }
+    Some((file, pid.parse().ok()?))
 }
 
 #[cfg(test)]
@@ -170,8 +183,9 @@ mod tests {
         let dir = tempfile::tempdir().expect("tempdir");
         let own = std::process::id();
         let names = [
-            ".c=1.json.4000000000.tmp".to_string(), // no such process
-            format!(".c=2.json.{own}.tmp"),         // a live writer
+            ".c=1.json.4000000000.tmp".to_string(),   // no such process
+            format!(".c=2.json.{own}.tmp"),           // a live writer
+            ".other.json.4000000000.tmp".to_string(), // not this run's cell
             "c=3.json".to_string(),
             ".hidden".to_string(),
             ".x.notapid.tmp".to_string(),
@@ -179,26 +193,30 @@ mod tests {
         for n in &names {
             std::fs::write(dir.path().join(n), b"x").expect("write");
         }
-        let removed = sweep_temporaries(dir.path()).expect("sweep");
-        let mut left: Vec<String> = std::fs::read_dir(dir.path())
+        let mine: std::collections::BTreeSet<String> = ["c=1.json", "c=2.json", "c=3.json"]
+            .map(String::from)
+            .into();
+        let removed = sweep_temporaries(dir.path(), &mine).expect("sweep");
+        let left: Vec<String> = std::fs::read_dir(dir.path())
             .expect("read_dir")
             .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
             .collect();
-        left.sort();
         if Path::new("/proc/self").exists() {
             assert_eq!(removed, 1);
             assert!(!left.contains(&names[0]));
         } else {
             assert_eq!(removed, 0);
         }
-        assert!(left.contains(&names[1]) && left.contains(&names[2]));
+        for kept in &names[1..] {
+            assert!(left.contains(kept), "{kept} was removed");
+        }
         assert_eq!(
-            sweep_temporaries(&dir.path().join("missing")).expect("missing"),
+            sweep_temporaries(&dir.path().join("missing"), &mine).expect("missing"),
             0
         );
-        assert_eq!(temporary_pid(".c=1.json.12.tmp"), Some(12));
-        assert_eq!(temporary_pid("c=1.json.12.tmp"), None);
-        assert_eq!(temporary_pid("..12.tmp"), None);
+        assert_eq!(temporary_of(".c=1.json.12.tmp"), Some(("c=1.json", 12)));
+        assert_eq!(temporary_of("c=1.json.12.tmp"), None);
+        assert_eq!(temporary_of("..12.tmp"), None);
     }
 
     #[test]

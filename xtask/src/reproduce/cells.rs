@@ -97,22 +97,33 @@ pub fn plan<'a>(
 /// Every cell is attempted; each finished one is stored as soon as it is
 /// done, so a failure or a kill loses only the cells in flight. If any cell
 /// failed, the first failure (in plan order) is returned.
+///
+/// With `cached_only` (a merge), nothing is computed: a cell the cache does
+/// not hold is an [`Error::MissingCells`]. The pool has at most as many
+/// threads as there are cells to compute.
 pub fn run(
     plan: &[PlannedCell<'_>],
     jobs: NonZeroUsize,
     quiet: bool,
+    cached_only: bool,
 ) -> Result<(Vec<CellRecord>, RunStats), Error> {
     let mut stats = RunStats::default();
     let mut slots: Vec<Option<CellRecord>> = Vec::with_capacity(plan.len());
     let mut todo = Vec::new();
-    // A run killed mid-write leaves its writer's temporaries behind.
-    let mut swept = std::collections::BTreeSet::new();
+    // A run killed mid-write leaves its writer's temporaries behind. Only
+    // this plan's cells are swept: another shard may be writing its own
+    // cells into the same directory from another machine.
+    let mut dirs: std::collections::BTreeMap<&Path, std::collections::BTreeSet<String>> =
+        Default::default();
     for cell in plan {
-        if let Some(dir) = cell.path.parent()
-            && swept.insert(dir)
-        {
-            cache::sweep_temporaries(dir)?;
+        if let (Some(dir), Some(name)) = (cell.path.parent(), cell.path.file_name()) {
+            dirs.entry(dir)
+                .or_default()
+                .insert(name.to_string_lossy().into_owned());
         }
+    }
+    for (dir, names) in &dirs {
+        cache::sweep_temporaries(dir, names)?;
     }
     for (i, cell) in plan.iter().enumerate() {
         let name = format!("{}/{}", cell.record.target, cell.record.cell);
@@ -155,9 +166,29 @@ pub fn run(
         );
     }
 
+    if cached_only && !todo.is_empty() {
+        let names: Vec<String> = todo
+            .iter()
+            .take(10)
+            .map(|&i| format!("{}/{}", plan[i].record.target, plan[i].record.cell))
+            .collect();
+        return Err(Error::MissingCells {
+            missing: todo.len(),
+            total: plan.len(),
+            first: names.join(", "),
+            absent_shards: "none".into(),
+        });
+    }
     let bar = progress_bar(todo.len(), quiet);
+    let threads = jobs.get().min(todo.len().max(1));
+    if threads < jobs.get() {
+        note(
+            quiet,
+            &format!("{} threads for {} cells", threads, todo.len()),
+        );
+    }
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.get())
+        .num_threads(threads)
         .thread_name(|i| format!("cell-worker-{i}"))
         .build()?;
     let results: Vec<(usize, Result<CellRecord, Error>)> = pool.install(|| {

@@ -23,6 +23,7 @@ pub mod figure;
 pub mod format;
 pub mod map;
 pub mod report;
+pub mod shard;
 pub mod table;
 pub mod target;
 
@@ -83,6 +84,8 @@ pub struct Options {
     pub summary: Option<PathBuf>,
     /// No progress bar and no notes on stderr.
     pub quiet: bool,
+    /// Run only this shard's cells (see [`shard`]).
+    pub shard: Option<shard::Shard>,
 }
 
 /// What a finished run produced.
@@ -122,15 +125,94 @@ pub fn select<'a>(
 }
 
 /// Runs the targets of `registry` selected by `options` and writes the
-/// per-target outputs and the report.
+/// per-target outputs and the report. With `options.shard`, runs only that
+/// shard's cells and writes its manifest instead of a report (see
+/// [`shard`]; the outcome then has no sections).
 pub fn run(registry: &[Box<dyn Target>], options: &Options) -> Result<Outcome, Error> {
     let targets = select(registry, &options.only)?;
     create_dir(&options.out)?;
     let plan = cells::plan(&targets, options.mode, options.seed, &options.out)?;
-    let (finished, stats) = cells::run(&plan, options.jobs, options.quiet)?;
+    if let Some(shard) = options.shard {
+        return run_shard(plan, options, shard);
+    }
+    let (finished, stats) = cells::run(&plan, options.jobs, options.quiet, false)?;
+    write_reports(&targets, &finished, stats, options)
+}
 
+/// Runs `shard`'s part of `plan` and writes its manifest.
+fn run_shard(
+    plan: Vec<cells::PlannedCell<'_>>,
+    options: &Options,
+    shard: shard::Shard,
+) -> Result<Outcome, Error> {
+    let matrix = shard::matrix_fingerprint(&plan)?;
+    let mut targets: Vec<String> = plan.iter().map(|c| c.record.target.clone()).collect();
+    targets.dedup();
+    let (mine, load) = shard::select(plan, shard);
+    if !options.quiet {
+        let total: f64 = load.iter().sum();
+        eprintln!(
+            "shard {shard}: {} cells, {:.1} % of the estimated work",
+            mine.len(),
+            100.0 * load[shard.index as usize] / total.max(f64::MIN_POSITIVE)
+        );
+    }
+    let (_, stats) = cells::run(&mine, options.jobs, options.quiet, false)?;
+    let manifest = shard::Manifest {
+        format: shard::MANIFEST_FORMAT,
+        shard,
+        mode: options.mode,
+        seed: options.seed,
+        targets,
+        code: shard::code_fingerprint()?,
+        matrix,
+        cells: mine
+            .iter()
+            .map(|c| format!("{}/{}", c.record.target, c.record.cell))
+            .collect(),
+    };
+    manifest.write(&options.out)?;
+    Ok(Outcome {
+        report_md: options.out.join("report.md"),
+        report_json: options.out.join("report.json"),
+        sections: Vec::new(),
+        stats,
+    })
+}
+
+/// Merges the shard outputs in `dirs` into `options.out` and writes the
+/// series, figures and report exactly as a single run with `options` does.
+///
+/// Refuses shards of another build or matrix, cells two shards disagree
+/// on, and a matrix with missing cells (naming them); nothing is computed.
+pub fn merge(
+    registry: &[Box<dyn Target>],
+    options: &Options,
+    dirs: &[PathBuf],
+) -> Result<Outcome, Error> {
+    let targets = select(registry, &options.only)?;
+    create_dir(&options.out)?;
+    let plan = cells::plan(&targets, options.mode, options.seed, &options.out)?;
+    let gathered = shard::gather(&plan, options.mode, &options.out, dirs)?;
+    if !options.quiet {
+        eprintln!(
+            "merge: {} cells copied, {} already in place",
+            gathered.copied, gathered.present
+        );
+    }
+    let (finished, stats) = cells::run(&plan, options.jobs, options.quiet, true)?;
+    write_reports(&targets, &finished, stats, options)
+}
+
+/// The report of `finished` (every cell of `targets`, in plan order).
+fn write_reports(
+    targets: &[&dyn Target],
+    finished: &[cache::CellRecord],
+    stats: RunStats,
+    options: &Options,
+) -> Result<Outcome, Error> {
     let mut sections = Vec::with_capacity(targets.len());
-    for target in &targets {
+    for target in targets {
         let cells: Vec<(CellSpec, CellOutput)> = finished
             .iter()
             .filter(|c| c.target == target.id())
@@ -175,6 +257,18 @@ pub fn run(registry: &[Box<dyn Target>], options: &Options) -> Result<Outcome, E
         sections,
         stats,
     })
+}
+
+/// How many cells of each target selected by `options` the directories
+/// `dirs` hold (`(target, done, total)`), from the cell cache.
+pub fn progress(
+    registry: &[Box<dyn Target>],
+    options: &Options,
+    dirs: &[PathBuf],
+) -> Result<Vec<(String, usize, usize)>, Error> {
+    let targets = select(registry, &options.only)?;
+    let plan = cells::plan(&targets, options.mode, options.seed, &options.out)?;
+    Ok(shard::progress(&plan, options.mode, dirs))
 }
 
 /// Creates `dir` and its parents.

@@ -63,6 +63,15 @@ pub trait Target: Sync {
     /// random stream from it.
     fn run_cell(&self, cell: &CellSpec, seed: Seed) -> Result<CellOutput, Error>;
 
+    /// An estimate of the work of `cell`, in arbitrary units, used to
+    /// balance shards (`reproduce --shard K/N`). Only ratios between cells
+    /// matter. The default, [`estimated_cost`](super::shard::estimated_cost),
+    /// counts the episodes times the value functions of every agent
+    /// configuration in the cell.
+    fn cost(&self, cell: &CellSpec) -> f64 {
+        super::shard::estimated_cost(&cell.config)
+    }
+
     /// Builds the report section from all cells of `mode` (in the order of
     /// [`Target::cells`]), writing series and figures into `out_dir`
     /// (`<out>/<id>/`, already created). Must be deterministic: the same

@@ -113,6 +113,7 @@ fn options(out: &Path, jobs: usize) -> Options {
         out: out.to_path_buf(),
         summary: None,
         quiet: true,
+        shard: None,
     }
 }
 
