@@ -96,6 +96,11 @@ pub struct ReproduceArgs {
     /// List the registered targets and exit.
     #[arg(long)]
     pub list: bool,
+    /// With `--list`: only the targets whose results the seed determines
+    /// (not those that measure wall time), ids comma separated, for
+    /// byte-for-byte comparisons.
+    #[arg(long, requires = "list")]
+    pub seeded: bool,
     /// Run only shard K of N (0-based) of the matrix and write its cells
     /// and `shard.json`; `cargo xtask merge` builds the report.
     #[arg(long, value_name = "K/N")]

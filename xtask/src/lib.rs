@@ -35,9 +35,19 @@ pub fn run(cli: cli::Cli) -> Result<ExitCode, Error> {
     match cli.command {
         cli::Command::Reproduce(args) => {
             let registry = targets::registry();
+            if args.list && args.seeded {
+                let ids: Vec<&str> = registry
+                    .iter()
+                    .filter(|t| t.seeded())
+                    .map(|t| t.id())
+                    .collect();
+                println!("{}", ids.join(","));
+                return Ok(ExitCode::SUCCESS);
+            }
             if args.list {
                 for target in &registry {
-                    println!("{:<8} {}", target.id(), target.title());
+                    let note = if target.seeded() { "" } else { " (wall time)" };
+                    println!("{:<8} {}{note}", target.id(), target.title());
                 }
                 return Ok(ExitCode::SUCCESS);
             }

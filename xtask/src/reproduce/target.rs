@@ -63,6 +63,14 @@ pub trait Target: Sync {
     /// random stream from it.
     fn run_cell(&self, cell: &CellSpec, seed: Seed) -> Result<CellOutput, Error>;
 
+    /// Whether the target's results are a function of the seed alone. A
+    /// target that measures wall time is not: its reports differ from run
+    /// to run (and between a sharded and a single run), so byte-for-byte
+    /// comparisons leave it out (`reproduce --list --seeded`).
+    fn seeded(&self) -> bool {
+        true
+    }
+
     /// An estimate of the work of `cell`, in arbitrary units, used to
     /// balance shards (`reproduce --shard K/N`). Only ratios between cells
     /// matter. The default, [`estimated_cost`](super::shard::estimated_cost),

@@ -34,6 +34,11 @@ pub trait Experiment: Sync {
     /// See [`Target::title`].
     fn title(&self) -> &'static str;
 
+    /// See [`Target::seeded`]: false for a target that measures wall time.
+    fn seeded(&self) -> bool {
+        true
+    }
+
     /// The cells of `mode` with their ids, in report order (see
     /// [`CellSpec::id`] for the ids).
     fn grid(&self, mode: Mode) -> Vec<(String, Self::Cell)>;
@@ -56,6 +61,10 @@ impl<E: Experiment> Target for E {
 
     fn title(&self) -> &'static str {
         Experiment::title(self)
+    }
+
+    fn seeded(&self) -> bool {
+        Experiment::seeded(self)
     }
 
     fn cells(&self, mode: Mode) -> Result<Vec<CellSpec>, Error> {

@@ -116,6 +116,11 @@ impl Experiment for ReplayTiming {
         "computation time per episode against the transition-sequence length (Fig. 4.8)"
     }
 
+    /// Wall times: not a function of the seed.
+    fn seeded(&self) -> bool {
+        false
+    }
+
     fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
         let (runs, episodes) = config(mode);
         LENGTHS

@@ -1,0 +1,108 @@
+//! The sharded reproduction on a real SLURM: `cargo xtask slurm --submit`
+//! runs F5.2's cells as an array of 4 shards plus the merge job, and the
+//! merged output equals a local run byte for byte.
+//!
+//! Needs a running SLURM (`scripts/slurm-local.sh start`); without one the
+//! test says so and passes, unless `EERL_REQUIRE_SLURM=1` (CI sets it),
+//! which makes a missing SLURM a failure.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn slurm_is_up() -> bool {
+    Command::new("scontrol")
+        .arg("ping")
+        .output()
+        .is_ok_and(|o| o.status.success() && String::from_utf8_lossy(&o.stdout).contains("UP"))
+}
+
+/// Every file under `dir` except the shards' and SLURM's own.
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, files: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        for entry in std::fs::read_dir(dir).expect("read_dir") {
+            let path = entry.expect("entry").path();
+            let rel = path.strip_prefix(root).expect("under root").to_path_buf();
+            if rel.starts_with("shards") || rel.starts_with("slurm") {
+                continue;
+            }
+            if path.is_dir() {
+                walk(root, &path, files);
+            } else {
+                files.insert(rel, std::fs::read(&path).expect("read"));
+            }
+        }
+    }
+    let mut files = BTreeMap::new();
+    walk(dir, dir, &mut files);
+    files
+}
+
+#[test]
+fn a_slurm_array_of_shards_merges_to_a_local_run() {
+    if !slurm_is_up() {
+        assert!(
+            std::env::var("EERL_REQUIRE_SLURM").as_deref() != Ok("1"),
+            "EERL_REQUIRE_SLURM=1 but no SLURM answers `scontrol ping`"
+        );
+        eprintln!("skipped: no SLURM here (start one with scripts/slurm-local.sh start)");
+        return;
+    }
+    let xtask = env!("CARGO_BIN_EXE_xtask");
+    let (sharded, local) = (
+        tempfile::tempdir().expect("tempdir"),
+        tempfile::tempdir().expect("tempdir"),
+    );
+    let out = Command::new(xtask)
+        .args([
+            "slurm", "--quick", "--only", "F5.2", "--seed", "4", "--shards", "4",
+        ])
+        .arg("--out")
+        .arg(sharded.path())
+        .args(["--submit", "--wait", "300"])
+        .output()
+        .expect("run xtask slurm");
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "xtask slurm failed: {said}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(said.contains("COMPLETED"), "{said}");
+    for k in 0..4 {
+        assert!(
+            sharded
+                .path()
+                .join(format!("shards/{k}/shard.json"))
+                .exists(),
+            "shard {k} did not run"
+        );
+    }
+    let status = Command::new(xtask)
+        .args([
+            "reproduce",
+            "--quick",
+            "--only",
+            "F5.2",
+            "--seed",
+            "4",
+            "--out",
+        ])
+        .arg(local.path())
+        .status()
+        .expect("local run");
+    assert!(status.success());
+    let (a, b) = (snapshot(sharded.path()), snapshot(local.path()));
+    assert!(a.contains_key(Path::new("report.md")));
+    assert_eq!(a, b, "the merged SLURM run differs from the local run");
+
+    let progress = Command::new(xtask)
+        .args([
+            "slurm", "--quick", "--only", "F5.2", "--seed", "4", "--status", "--out",
+        ])
+        .arg(sharded.path())
+        .output()
+        .expect("status");
+    let text = String::from_utf8_lossy(&progress.stdout);
+    assert!(text.contains("F5.2          4/4"), "{text}");
+}
