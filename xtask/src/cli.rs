@@ -102,7 +102,7 @@ pub struct ReproduceArgs {
     #[arg(long, requires = "list")]
     pub seeded: bool,
     /// Run only shard K of N (0-based) of the matrix and write its cells
-    /// and `shard.json`; `cargo xtask merge` builds the report.
+    /// and `shard-K-of-N.json`; `cargo xtask merge` builds the report.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<Shard>,
 }

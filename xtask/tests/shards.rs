@@ -172,10 +172,11 @@ fn merged_shards_are_byte_identical_to_one_run() {
         let cells: usize = dirs
             .iter()
             .map(|d| {
-                xtask::reproduce::shard::Manifest::read(d)
+                xtask::reproduce::shard::Manifest::read_all(d)
                     .expect("manifest")
-                    .cells
-                    .len()
+                    .iter()
+                    .map(|m| m.cells.len())
+                    .sum::<usize>()
             })
             .sum();
         assert_eq!(cells, 4 + 13, "every cell in exactly one of {count} shards");
@@ -213,7 +214,9 @@ fn a_merge_of_wrong_incomplete_or_conflicting_shards_is_refused() {
     );
 
     // Another build of xtask.
-    let mut m = xtask::reproduce::shard::Manifest::read(&dirs[2]).expect("manifest");
+    let mut m = xtask::reproduce::shard::Manifest::read_all(&dirs[2])
+        .expect("manifest")
+        .remove(0);
     let original = m.clone();
     m.code = "0000000000000000".into();
     m.write(&dirs[2]).expect("write");
@@ -255,7 +258,9 @@ fn a_merge_of_wrong_incomplete_or_conflicting_shards_is_refused() {
 
     // Two shards holding the same cell with different results (a copy
     // with a changed output put into another shard's directory).
-    let manifest = xtask::reproduce::shard::Manifest::read(&dirs[1]).expect("manifest");
+    let manifest = xtask::reproduce::shard::Manifest::read_all(&dirs[1])
+        .expect("manifest")
+        .remove(0);
     let (target, cell) = manifest.cells[0].split_once('/').expect("target/cell");
     let path = xtask::reproduce::cache::cell_path(&dirs[1], target, Mode::Quick, cell);
     let text = std::fs::read_to_string(&path).expect("read");
@@ -274,7 +279,9 @@ fn a_merge_of_wrong_incomplete_or_conflicting_shards_is_refused() {
     if foreign.exists() {
         std::fs::copy(&foreign, &elsewhere).expect("copy");
     } else {
-        let any = xtask::reproduce::shard::Manifest::read(&other_dirs[0]).expect("manifest");
+        let any = xtask::reproduce::shard::Manifest::read_all(&other_dirs[0])
+            .expect("manifest")
+            .remove(0);
         let (t, c) = any.cells[0].split_once('/').expect("target/cell");
         let from = xtask::reproduce::cache::cell_path(&other_dirs[0], t, Mode::Quick, c);
         std::fs::copy(from, &elsewhere).expect("copy");
@@ -350,7 +357,7 @@ fn a_killed_and_resubmitted_shard_merges_to_the_same_bytes() {
     child.kill().expect("SIGKILL");
     child.wait().expect("wait");
     assert!(
-        !zero.join("shard.json").exists(),
+        !zero.join("shard-0-of-2.json").exists(),
         "killed before its manifest"
     );
     assert!(worker().status().expect("resubmit").success());
@@ -362,4 +369,42 @@ fn a_killed_and_resubmitted_shard_merges_to_the_same_bytes() {
     let merged = tempfile::tempdir().expect("tempdir");
     merge(&registry(0), &options(merged.path(), 3, None), &[zero, one]).expect("merge");
     assert_eq!(snapshot(merged.path()), snapshot(single.path()));
+}
+
+#[test]
+fn shards_sharing_one_directory_merge_to_one_run() {
+    let single = tempfile::tempdir().expect("tempdir");
+    run(&registry(0), &options(single.path(), 3, None)).expect("single run");
+    let shared = tempfile::tempdir().expect("tempdir");
+    // Three shards at once into one directory, as array tasks on a shared
+    // filesystem would.
+    std::thread::scope(|s| {
+        for index in 0..3 {
+            let dir = shared.path();
+            s.spawn(move || {
+                let shard = Some(Shard { index, count: 3 });
+                run(&registry(5), &options(dir, 3, shard)).expect("shard");
+            });
+        }
+    });
+    let manifests = xtask::reproduce::shard::Manifest::read_all(shared.path()).expect("manifests");
+    assert_eq!(manifests.len(), 3);
+    let merged = tempfile::tempdir().expect("tempdir");
+    merge(
+        &registry(0),
+        &options(merged.path(), 3, None),
+        &[shared.path().to_path_buf()],
+    )
+    .expect("merge");
+    assert_eq!(snapshot(merged.path()), snapshot(single.path()));
+    // Merging in place: the shared directory itself becomes the output.
+    merge(
+        &registry(0),
+        &options(shared.path(), 3, None),
+        &[shared.path().to_path_buf()],
+    )
+    .expect("merge in place");
+    let mut in_place = snapshot(shared.path());
+    in_place.retain(|p, _| !p.to_string_lossy().starts_with("shard-"));
+    assert_eq!(in_place, snapshot(single.path()));
 }

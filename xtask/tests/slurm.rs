@@ -73,7 +73,7 @@ fn a_slurm_array_of_shards_merges_to_a_local_run() {
         assert!(
             sharded
                 .path()
-                .join(format!("shards/{k}/shard.json"))
+                .join(format!("shards/{k}/shard-{k}-of-4.json"))
                 .exists(),
             "shard {k} did not run"
         );

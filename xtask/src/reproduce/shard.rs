@@ -8,7 +8,8 @@
 //!   far (ties to the lowest index): the longest-processing-time rule. The
 //!   assignment is a function of the selected targets' cell ids and
 //!   configurations alone, so any machine recomputes it.
-//! - **Manifest.** A shard writes `shard.json` beside its cells: the shard,
+//! - **Manifest.** A shard writes `shard-K-of-N.json` beside its cells
+//!   (one file per shard, so shards may share a directory): the shard,
 //!   the mode, seed and targets, and two fingerprints, of the code (the
 //!   running executable's bytes) and of the matrix (every planned cell's
 //!   target, id, seed and configuration). Merge refuses a shard whose
@@ -203,9 +204,10 @@ pub struct Manifest {
 }
 
 impl Manifest {
-    /// `<dir>/shard.json`.
-    pub fn path(dir: &Path) -> PathBuf {
-        dir.join("shard.json")
+    /// `<dir>/shard-<K>-of-<N>.json`: one file per shard, so shards can
+    /// share an output directory.
+    pub fn path(dir: &Path, shard: Shard) -> PathBuf {
+        dir.join(format!("shard-{}-of-{}.json", shard.index, shard.count))
     }
 
     /// Writes the manifest into `dir` atomically.
@@ -213,13 +215,13 @@ impl Manifest {
         let mut bytes =
             serde_json::to_vec_pretty(self).map_err(|e| Error::json("shard manifest", e))?;
         bytes.push(b'\n');
-        write_file(&Self::path(dir), &bytes)
+        write_file(&Self::path(dir, self.shard), &bytes)
     }
 
-    /// Reads the manifest of `dir`.
-    pub fn read(dir: &Path) -> Result<Self, Error> {
-        let path = Self::path(dir);
-        let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+    /// Reads the manifest at `path`.
+    pub fn read(path: &Path) -> Result<Self, Error> {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
         let m: Manifest = serde_json::from_slice(&bytes)
             .map_err(|e| Error::json(format!("shard manifest {}", path.display()), e))?;
         if m.format != MANIFEST_FORMAT {
@@ -231,7 +233,32 @@ impl Manifest {
                 ),
             });
         }
+        if Self::path(dir, m.shard) != path {
+            return Err(Error::Shard {
+                dir: dir.to_path_buf(),
+                message: format!("{} holds the manifest of shard {}", path.display(), m.shard),
+            });
+        }
         Ok(m)
+    }
+
+    /// Every shard manifest in `dir`, by shard index.
+    pub fn read_all(dir: &Path) -> Result<Vec<Self>, Error> {
+        let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+        let mut paths = Vec::new();
+        for entry in entries {
+            let path = entry.map_err(|e| Error::io(dir, e))?.path();
+            let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+            if name.is_some_and(|n| n.starts_with("shard-") && n.ends_with(".json")) {
+                paths.push(path);
+            }
+        }
+        let mut all = paths
+            .iter()
+            .map(|p| Self::read(p))
+            .collect::<Result<Vec<_>, Error>>()?;
+        all.sort_by_key(|m| m.shard.index);
+        Ok(all)
     }
 }
 
@@ -280,42 +307,51 @@ pub(crate) fn gather(
     let mut shards: BTreeMap<u32, PathBuf> = BTreeMap::new();
     let mut count = None;
     for dir in dirs {
-        let m = Manifest::read(dir)?;
-        let refuse = |message: String| Error::Shard {
-            dir: dir.clone(),
-            message,
-        };
-        if m.code != code {
-            return Err(refuse(format!(
-                "computed by another build of xtask (code fingerprint {}, this build {code}); rerun it with this build",
-                m.code
-            )));
+        let manifests = Manifest::read_all(dir)?;
+        if manifests.is_empty() {
+            return Err(Error::Shard {
+                dir: dir.clone(),
+                message: "no shard manifest (shard-K-of-N.json): not a finished shard".into(),
+            });
         }
-        if m.matrix != matrix {
-            return Err(refuse(format!(
-                "computed for another matrix (fingerprint {}, this merge {matrix}): its seed, mode or targets differ (shard: seed {}, {}, targets {})",
-                m.matrix,
-                m.seed,
-                m.mode,
-                m.targets.join(",")
-            )));
-        }
-        if *count.get_or_insert(m.shard.count) != m.shard.count {
-            return Err(refuse(format!(
-                "shard {} of a split into {} shards; other directories hold a split into {}",
-                m.shard,
-                m.shard.count,
-                count.unwrap_or(0)
-            )));
-        }
-        if let Some(other) = shards.insert(m.shard.index, dir.clone())
-            && other != *dir
-        {
-            return Err(refuse(format!(
-                "shard {} is also in {}",
-                m.shard,
-                other.display()
-            )));
+        for m in manifests {
+            let refuse = |message: String| Error::Shard {
+                dir: dir.clone(),
+                message,
+            };
+            if m.code != code {
+                return Err(refuse(format!(
+                    "shard {} was computed by another build of xtask (code fingerprint {}, this build {code}); rerun it with this build",
+                    m.shard, m.code
+                )));
+            }
+            if m.matrix != matrix {
+                return Err(refuse(format!(
+                    "shard {} was computed for another matrix (fingerprint {}, this merge {matrix}): its seed, mode or targets differ (shard: seed {}, {}, targets {})",
+                    m.shard,
+                    m.matrix,
+                    m.seed,
+                    m.mode,
+                    m.targets.join(",")
+                )));
+            }
+            if *count.get_or_insert(m.shard.count) != m.shard.count {
+                return Err(refuse(format!(
+                    "shard {} belongs to a split into {} shards; other manifests to a split into {}",
+                    m.shard,
+                    m.shard.count,
+                    count.unwrap_or(0)
+                )));
+            }
+            if let Some(other) = shards.insert(m.shard.index, dir.clone())
+                && other != *dir
+            {
+                return Err(refuse(format!(
+                    "shard {} is also in {}",
+                    m.shard,
+                    other.display()
+                )));
+            }
         }
     }
     let count = count.unwrap_or(0);
@@ -324,6 +360,9 @@ pub(crate) fn gather(
         .map(|k| format!("{k}/{count}"))
         .collect();
 
+    let mut unique_dirs: Vec<&PathBuf> = shards.values().collect();
+    unique_dirs.sort();
+    unique_dirs.dedup();
     let mut gathered = Gathered {
         copied: 0,
         present: 0,
@@ -332,7 +371,7 @@ pub(crate) fn gather(
     for cell in plan {
         let name = format!("{}/{}", cell.record.target, cell.record.cell);
         let mut found: Option<(PathBuf, Vec<u8>)> = None;
-        for dir in shards.values() {
+        for dir in &unique_dirs {
             let path = cache::cell_path(dir, &cell.record.target, mode, &cell.record.cell);
             let bytes = match std::fs::read(&path) {
                 Ok(b) => b,
