@@ -49,9 +49,9 @@ pub struct MatrixArgs {
     /// The thesis's run counts.
     #[arg(long)]
     pub full: bool,
-    /// Only these targets (ids as in the report, e.g. F5.2); repeatable or
-    /// comma separated.
-    #[arg(long, value_name = "ID", num_args = 1.., value_delimiter = ',')]
+    /// Only these targets (ids as in the report, e.g. F5.2): comma
+    /// separated, or the flag repeated.
+    #[arg(long, value_name = "ID", value_delimiter = ',')]
     pub only: Vec<String>,
     /// Root seed; every cell's seed derives from it, the target id and the
     /// cell id.
@@ -275,8 +275,7 @@ mod tests {
             "reproduce",
             "--full",
             "--only",
-            "F5.2",
-            "T3.1",
+            "F5.2,T3.1",
             "--only",
             "A,B",
             "--jobs",
@@ -295,6 +294,49 @@ mod tests {
         assert_eq!(o.seed, 7);
         assert_eq!(o.out, PathBuf::from("x"));
         assert_eq!(o.summary, Some(PathBuf::from("s.md")));
+    }
+
+    #[test]
+    fn merge_takes_the_matrix_then_out_and_the_shard_directories() {
+        match parse(&[
+            "merge",
+            "--full",
+            "--only",
+            "F4.4,F5.2",
+            "out",
+            "s/0",
+            "s/1",
+        ])
+        .map(|c| c.command)
+        {
+            Ok(Command::Merge(m)) => {
+                assert_eq!(m.matrix.only, ["F4.4", "F5.2"]);
+                assert_eq!(m.out, PathBuf::from("out"));
+                assert_eq!(m.dirs, [PathBuf::from("s/0"), PathBuf::from("s/1")]);
+                assert_eq!(m.options().mode, Mode::Full);
+            }
+            other => panic!("expected merge, got {other:?}"),
+        }
+        assert!(
+            parse(&["merge", "out"]).is_err(),
+            "a merge needs shard directories"
+        );
+        match parse(&["reproduce", "--shard", "3/8"]).map(|c| c.command) {
+            Ok(Command::Reproduce(r)) => {
+                assert_eq!(r.into_options().shard, Some(Shard { index: 3, count: 8 }));
+            }
+            other => panic!("expected reproduce, got {other:?}"),
+        }
+        assert!(parse(&["reproduce", "--shard", "8/8"]).is_err());
+        assert!(
+            parse(&["slurm"]).is_err(),
+            "slurm needs --shards or --status"
+        );
+        assert!(parse(&["slurm", "--status"]).is_ok());
+        assert!(
+            parse(&["slurm", "--shards", "2", "--wait", "5"]).is_err(),
+            "--wait needs --submit"
+        );
     }
 
     #[test]
