@@ -114,7 +114,8 @@ impl<S> SequenceLibrary<S> {
         Ok(SequenceLibrary {
             tau,
             capacity: l,
-            sequences: VecDeque::with_capacity(l + 1),
+            // A hint only (l may be a declared, huge size): grows as needed.
+            sequences: VecDeque::with_capacity(l.saturating_add(1).min(1024)),
         })
     }
 

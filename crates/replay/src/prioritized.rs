@@ -479,6 +479,14 @@ impl<'de, S: DeserializeOwned> Deserialize<'de> for PrioritizedReplay<S> {
 
 impl<S> PrioritizedReplay<S> {
     fn from_raw(r: RawPrioritized<S>) -> Result<Self> {
+        // The sum and min trees are declared (capacity), not held, by the
+        // file: two trees of 2 * next_power_of_two(capacity) f64 nodes.
+        let nodes = (r.params.capacity as u64)
+            .checked_next_power_of_two()
+            .unwrap_or(u64::MAX)
+            .saturating_mul(4 * std::mem::size_of::<f64>() as u64);
+        rl_core::persist::claim_allocation("a prioritized buffer's priority trees", nodes)
+            .map_err(|e| ReplayError::Corrupt(e.to_string()))?;
         let mut b = PrioritizedReplay::new(r.params)?;
         let n = r.slots.len();
         let cap = b.params.capacity;

@@ -215,9 +215,23 @@ pub struct TabularState {
 }
 
 impl TabularState {
-    /// A matcher for states `0..n_states`, `n_states >= 1`.
+    /// The most states a matcher takes: each intersection builds a table
+    /// of `n_states` entries (8 bytes each), so 2^24 states cost 128 MiB per
+    /// call. Larger state spaces should intersect with [`ExactState`].
+    pub const MAX_STATES: usize = 1 << 24;
+
+    /// A matcher for states `0..n_states`, `1 <= n_states <=`
+    /// [`Self::MAX_STATES`].
     pub fn new(n_states: usize) -> Result<Self> {
         rl_core::params::nonzero("n_states", n_states)?;
+        if n_states > Self::MAX_STATES {
+            return Err(rl_core::ParamError::OutOfRange {
+                name: "n_states of a tabular matcher",
+                range: "[1, 2^24]",
+                value: n_states as f64,
+            }
+            .into());
+        }
         Ok(TabularState { n_states })
     }
 }
@@ -225,7 +239,15 @@ impl TabularState {
 impl TryFrom<usize> for TabularState {
     type Error = ReplayError;
     fn try_from(n: usize) -> Result<Self> {
-        TabularState::new(n)
+        let t = TabularState::new(n)?;
+        // Each intersection allocates a table of n entries: claim it once
+        // while loading, so a declared size is checked against the budget.
+        rl_core::persist::claim_allocation(
+            "a tabular matcher's state table",
+            (n as u64).saturating_mul(std::mem::size_of::<usize>() as u64),
+        )
+        .map_err(|e| ReplayError::Corrupt(e.to_string()))?;
+        Ok(t)
     }
 }
 
@@ -585,7 +607,8 @@ impl<S> VirtualLibrary<S> {
         rl_core::params::nonzero("virtual library size n_v", n_v)?;
         Ok(VirtualLibrary {
             capacity: n_v,
-            sequences: VecDeque::with_capacity(n_v + 1),
+            // A hint only (n_v may be a declared, huge size): grows as needed.
+            sequences: VecDeque::with_capacity(n_v.saturating_add(1).min(1024)),
         })
     }
 

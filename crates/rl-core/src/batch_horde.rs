@@ -1215,6 +1215,13 @@ impl<T> BatchHorde<T> {
 
     /// Checks a deserialised form and builds the model from it.
     fn from_raw(raw: Raw<T>) -> std::result::Result<Self, String> {
+        // The shared trace table is declared (num_actions x dim), not held.
+        let rows = (raw.num_actions as u64).saturating_mul(raw.dim as u64);
+        crate::persist::claim_allocation(
+            "a batch horde's trace table",
+            rows.saturating_mul(std::mem::size_of::<u32>() as u64),
+        )
+        .map_err(|e| e.to_string())?;
         let mut h =
             BatchHorde::new(raw.num_actions, raw.dim, raw.params).map_err(|e| e.to_string())?;
         let k = raw.tasks.len();

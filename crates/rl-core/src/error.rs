@@ -115,6 +115,21 @@ pub enum PersistError {
     /// The payload passed its checksum but does not decode to a valid model.
     #[error("decoding failed: {0}")]
     Decode(String),
+    /// The file declares a structure larger than the load may allocate
+    /// (see `persist::claim_allocation`): a crafted or corrupt length, or a
+    /// model larger than the budget (load it with
+    /// `persist::from_bytes_with_budget`).
+    #[error(
+        "the file declares {what} of {requested} bytes; this load may allocate {remaining} more"
+    )]
+    AllocationLimit {
+        /// What it declares.
+        what: String,
+        /// Bytes that would be allocated.
+        requested: u64,
+        /// Bytes left in the load's budget.
+        remaining: u64,
+    },
 }
 
 /// Any error raised by `rl-core`.

@@ -47,6 +47,96 @@ pub const CONTAINER_VERSION: u16 = 1;
 
 const CRC32: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
 
+/// The least a load may allocate for structures whose size the file only
+/// declares (a trace table for `len` weights, a priority tree for
+/// `capacity` slots), beyond what the file's bytes hold: 256 MiB.
+pub const DECLARED_ALLOCATION_FLOOR: u64 = 256 << 20;
+
+/// Per byte of the file, a load may allocate this many bytes more for
+/// declared sizes (so a large, real model always loads).
+pub const DECLARED_ALLOCATION_PER_BYTE: u64 = 64;
+
+/// The budget of a load of a file of `len` bytes: the larger of
+/// [`DECLARED_ALLOCATION_FLOOR`] and [`DECLARED_ALLOCATION_PER_BYTE`] times
+/// `len`.
+///
+/// ```
+/// use rl_core::persist::{DECLARED_ALLOCATION_FLOOR, default_budget};
+/// assert_eq!(default_budget(97), DECLARED_ALLOCATION_FLOOR);
+/// assert_eq!(default_budget(1 << 30), 64 << 30);
+/// ```
+pub fn default_budget(len: usize) -> u64 {
+    DECLARED_ALLOCATION_FLOOR.max(DECLARED_ALLOCATION_PER_BYTE.saturating_mul(len as u64))
+}
+
+thread_local! {
+    /// The allocation budget of the load running on this thread, if any,
+    /// and the first refusal.
+    static BUDGET: std::cell::Cell<Option<u64>> = const { std::cell::Cell::new(None) };
+    static REFUSED: std::cell::RefCell<Option<(String, u64, u64)>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// A declared size that would exceed the load's allocation budget.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{what} would need {requested} bytes; this load may allocate {remaining} more")]
+pub struct AllocationRefused {
+    /// What was to be allocated.
+    pub what: String,
+    /// Bytes asked for.
+    pub requested: u64,
+    /// Bytes left in the budget.
+    pub remaining: u64,
+}
+
+/// Claims `bytes` of the running load's allocation budget for `what`,
+/// before a `Deserialize` implementation allocates a structure whose size
+/// the file declares but does not hold (every length read from a file is
+/// checked before use). Outside a load ([`from_bytes`], [`load`] and their
+/// `_with_budget` forms) every claim succeeds.
+///
+/// ```
+/// use rl_core::persist::claim_allocation;
+/// assert!(claim_allocation("a table", 1 << 40).is_ok()); // no load running
+/// ```
+pub fn claim_allocation(what: &str, bytes: u64) -> Result<(), AllocationRefused> {
+    BUDGET.with(|b| match b.get() {
+        None => Ok(()),
+        Some(remaining) if bytes <= remaining => {
+            b.set(Some(remaining - bytes));
+            Ok(())
+        }
+        Some(remaining) => {
+            let refused = AllocationRefused {
+                what: what.to_string(),
+                requested: bytes,
+                remaining,
+            };
+            REFUSED.with(|r| {
+                r.borrow_mut()
+                    .get_or_insert((refused.what.clone(), bytes, remaining));
+            });
+            Err(refused)
+        }
+    })
+}
+
+/// Restores the previous budget when a load ends, however it ends.
+struct BudgetGuard(Option<u64>);
+
+impl BudgetGuard {
+    fn set(budget: u64) -> Self {
+        REFUSED.with(|r| r.borrow_mut().take());
+        BudgetGuard(BUDGET.with(|b| b.replace(Some(budget))))
+    }
+}
+
+impl Drop for BudgetGuard {
+    fn drop(&mut self) {
+        BUDGET.with(|b| b.set(self.0));
+    }
+}
+
 /// A model that can be saved in the container format.
 ///
 /// `KIND` names the type in the file, so loading a file as the wrong model is
@@ -191,6 +281,30 @@ impl<'a> Reader<'a> {
 /// # Ok::<(), rl_core::RlError>(())
 /// ```
 pub fn from_bytes<T: Persist>(bytes: &[u8]) -> Result<T, PersistError> {
+    from_bytes_with_budget(bytes, default_budget(bytes.len()))
+}
+
+/// [`from_bytes`] with an explicit budget for the structures the file
+/// declares but does not hold (see [`claim_allocation`]): for a model
+/// larger than the default allows, or to load untrusted files under a
+/// tighter bound. A declared size over the budget is a
+/// [`PersistError::AllocationLimit`], never an allocation.
+///
+/// ```
+/// use rl_core::PersistError;
+/// use rl_core::learner::{QLambda, QLambdaParams};
+/// use rl_core::persist;
+/// use rl_core::value::LinearQ;
+///
+/// let q = LinearQ::zeros(4, 1000)?; // 4000 weights: a 16 kB trace table
+/// let learner = QLambda::new(QLambdaParams::new(0.3, 0.9, 0.9)?, &q);
+/// let bytes = persist::to_bytes(&learner)?;
+/// assert!(persist::from_bytes_with_budget::<QLambda>(&bytes, 1 << 20).is_ok());
+/// let e = persist::from_bytes_with_budget::<QLambda>(&bytes, 1000).unwrap_err();
+/// assert!(matches!(e, PersistError::AllocationLimit { .. }));
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
+pub fn from_bytes_with_budget<T: Persist>(bytes: &[u8], budget: u64) -> Result<T, PersistError> {
     let mut r = Reader { bytes, pos: 0 };
     if r.take(MAGIC.len()).map_err(|_| PersistError::BadMagic)? != MAGIC {
         return Err(PersistError::BadMagic);
@@ -227,8 +341,19 @@ pub fn from_bytes<T: Persist>(bytes: &[u8]) -> Result<T, PersistError> {
             expected_schema: T::SCHEMA,
         });
     }
-    let (model, used): (T, usize) = bincode::serde::decode_from_slice(payload, bincode_config())
-        .map_err(|e| PersistError::Decode(e.to_string()))?;
+    let decoded = {
+        let _budget = BudgetGuard::set(budget);
+        bincode::serde::decode_from_slice(payload, bincode_config())
+    };
+    let (model, used): (T, usize) =
+        decoded.map_err(|e| match REFUSED.with(|r| r.borrow_mut().take()) {
+            Some((what, requested, remaining)) => PersistError::AllocationLimit {
+                what,
+                requested,
+                remaining,
+            },
+            None => PersistError::Decode(e.to_string()),
+        })?;
     if used != payload.len() {
         return Err(PersistError::Decode(format!(
             "{} unused payload bytes",

@@ -257,6 +257,12 @@ impl<'de> Deserialize<'de> for SparseTraces {
         if raw.entries.len() > len {
             return Err(D::Error::custom("more trace entries than weights"));
         }
+        // The position table is declared (len), not held, by the file.
+        crate::persist::claim_allocation(
+            "a trace table",
+            (len as u64).saturating_mul(std::mem::size_of::<u32>() as u64),
+        )
+        .map_err(D::Error::custom)?;
         let mut t = SparseTraces::new(len, raw.factor, raw.threshold).map_err(D::Error::custom)?;
         for (i, v) in raw.entries {
             if !(v > 0.0 && v <= 1.0 && v >= t.threshold) {
