@@ -21,6 +21,9 @@
 //!   per strategy, in lockstep;
 //! - [`discovery`]: the Algorithm 2 run (ch. 3) with divergence as a typed
 //!   outcome, and the first-episode measure of learned priors (Fig. 3.6);
+//! - [`baldwin`]: evolved priors for a learner (ch. 6, beyond the thesis):
+//!   genotypes of `evolve` as innate action biases, lifetime learning
+//!   success as the replication rule;
 //! - [`stats`]: the statistics the reports use.
 //!
 //! One experiment cell in a few lines: transition-sequence replay against
@@ -49,6 +52,7 @@
 //! # Ok::<(), agents::AgentError>(())
 //! ```
 
+pub mod baldwin;
 pub mod behaviour;
 pub mod config;
 pub mod discovery;
@@ -58,6 +62,7 @@ pub mod replay_learner;
 pub mod secondary;
 pub mod stats;
 
+pub use baldwin::{BaldwinError, LearningSuccess, Lifetime, PriorCode};
 pub use behaviour::{Acted, Actor, Streams};
 pub use config::{
     AgentConfig, BudgetRule, CheckedConfig, DiscoveryConfig, EvalConfig, EvalSchedule,

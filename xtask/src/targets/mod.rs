@@ -5,6 +5,7 @@
 pub mod ch3;
 pub mod ch4;
 pub mod ch5;
+pub mod ch6;
 pub mod common;
 
 use crate::reproduce::Target;
@@ -20,6 +21,9 @@ pub fn registry() -> Vec<Box<dyn Target>> {
         Box::new(ch4::f4_5::PrimaryReplay),
         Box::new(ch4::f4_8::ReplayTiming),
         Box::new(ch5::f5_2::SomGrowthBound),
+        Box::new(ch6::f6_1::SelfReplication),
+        Box::new(ch6::h6_2::PrimesHeadline),
+        Box::new(ch6::b6_3::EvolvedPriors),
     ]
 }
 
