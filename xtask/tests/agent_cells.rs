@@ -7,9 +7,11 @@
 //! re-executes itself with only the `worker` test selected and the
 //! worker's arguments in the environment.
 
-use std::collections::BTreeMap;
 use std::num::NonZeroUsize;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+mod common;
+use common::{snapshot_where, visible};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -266,28 +268,6 @@ fn changing_any_hyperparameter_recomputes_the_cell() {
     assert_eq!(changed, paths.len());
 }
 
-/// Every non-hidden file under `dir` (hidden files are the atomic writer's
-/// temporaries, which a SIGKILL can leave behind).
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, files: &mut BTreeMap<PathBuf, Vec<u8>>) {
-        for entry in std::fs::read_dir(dir).expect("read_dir") {
-            let path = entry.expect("entry").path();
-            let hidden = path
-                .file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with('.'));
-            if path.is_dir() {
-                walk(root, &path, files);
-            } else if !hidden {
-                let rel = path.strip_prefix(root).expect("under root").to_path_buf();
-                files.insert(rel, std::fs::read(&path).expect("read"));
-            }
-        }
-    }
-    let mut files = BTreeMap::new();
-    walk(dir, dir, &mut files);
-    files
-}
-
 const WORKER_OUT: &str = "XTASK_AGENT_CELLS_WORKER_OUT";
 const WORKER_JOBS: &str = "XTASK_AGENT_CELLS_WORKER_JOBS";
 const CELLS: u32 = 16;
@@ -375,16 +355,20 @@ fn jobs_and_a_killed_and_resumed_run_give_identical_files() {
         "temporaries left after the resume: {litter:?}"
     );
 
-    let a = snapshot(one.path());
+    let a = snapshot_where(one.path(), &visible);
     assert_eq!(
         a.keys().filter(|p| p.starts_with("cells")).count(),
         CELLS as usize
     );
     assert!(a.contains_key(Path::new("report.md")));
-    assert_eq!(a, snapshot(two.path()), "--jobs 1 and --jobs 2 differ");
     assert_eq!(
         a,
-        snapshot(killed.path()),
+        snapshot_where(two.path(), &visible),
+        "--jobs 1 and --jobs 2 differ"
+    );
+    assert_eq!(
+        a,
+        snapshot_where(killed.path(), &visible),
         "a killed and resumed run differs from an uninterrupted one"
     );
 }

@@ -2,12 +2,13 @@
 //! byte-identical to one run (also after a shard was killed and resumed),
 //! and merges of wrong, incomplete or conflicting shards refused.
 
-use std::collections::BTreeMap;
 use std::num::NonZeroUsize;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+use common::snapshot;
 use proptest::prelude::*;
 use rand::RngExt;
 use xtask::Error;
@@ -102,24 +103,6 @@ fn options(out: &Path, seed: u64, shard: Option<Shard>) -> Options {
         quiet: true,
         shard,
     }
-}
-
-/// Every file under `dir`, relative path -> bytes.
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, files: &mut BTreeMap<PathBuf, Vec<u8>>) {
-        for entry in std::fs::read_dir(dir).expect("read_dir") {
-            let path = entry.expect("entry").path();
-            if path.is_dir() {
-                walk(root, &path, files);
-            } else {
-                let rel = path.strip_prefix(root).expect("under root").to_path_buf();
-                files.insert(rel, std::fs::read(&path).expect("read"));
-            }
-        }
-    }
-    let mut files = BTreeMap::new();
-    walk(dir, dir, &mut files);
-    files
 }
 
 /// Runs every shard of `count` into `root/K` and returns the directories.

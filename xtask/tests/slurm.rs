@@ -6,8 +6,16 @@
 //! test says so and passes, unless `EERL_REQUIRE_SLURM=1` (CI sets it),
 //! which makes a missing SLURM a failure.
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+mod common;
+
+/// Every file but the shards' and SLURM's own.
+fn outputs(dir: &Path) -> std::collections::BTreeMap<std::path::PathBuf, Vec<u8>> {
+    common::snapshot_where(dir, &|rel| {
+        !rel.starts_with("shards") && !rel.starts_with("slurm")
+    })
+}
 use std::process::Command;
 
 fn slurm_is_up() -> bool {
@@ -15,27 +23,6 @@ fn slurm_is_up() -> bool {
         .arg("ping")
         .output()
         .is_ok_and(|o| o.status.success() && String::from_utf8_lossy(&o.stdout).contains("UP"))
-}
-
-/// Every file under `dir` except the shards' and SLURM's own.
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    fn walk(root: &Path, dir: &Path, files: &mut BTreeMap<PathBuf, Vec<u8>>) {
-        for entry in std::fs::read_dir(dir).expect("read_dir") {
-            let path = entry.expect("entry").path();
-            let rel = path.strip_prefix(root).expect("under root").to_path_buf();
-            if rel.starts_with("shards") || rel.starts_with("slurm") {
-                continue;
-            }
-            if path.is_dir() {
-                walk(root, &path, files);
-            } else {
-                files.insert(rel, std::fs::read(&path).expect("read"));
-            }
-        }
-    }
-    let mut files = BTreeMap::new();
-    walk(dir, dir, &mut files);
-    files
 }
 
 #[test]
@@ -92,7 +79,7 @@ fn a_slurm_array_of_shards_merges_to_a_local_run() {
         .status()
         .expect("local run");
     assert!(status.success());
-    let (a, b) = (snapshot(sharded.path()), snapshot(local.path()));
+    let (a, b) = (outputs(sharded.path()), outputs(local.path()));
     assert!(a.contains_key(Path::new("report.md")));
     assert_eq!(a, b, "the merged SLURM run differs from the local run");
 
