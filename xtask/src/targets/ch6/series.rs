@@ -93,8 +93,8 @@ impl RunSeries {
         }
     }
 
-    /// Whether the population died out (for the primes: no initial [2],
-    /// or every [2] lost in the first generations).
+    /// Whether the population died out (for the primes: no initial `[2]`,
+    /// or every `[2]` lost in the first generations).
     pub fn died_out(&self) -> bool {
         self.stop == StopReason::DiedOut
     }
