@@ -42,8 +42,28 @@ pub enum Request {
         /// The command.
         command: Command,
     },
+    /// One page of the status rows: robots with an id above `after` (all
+    /// when absent), at most `limit` of them (at most
+    /// [`MAX_STATUS_ROWS`]).
+    Robots {
+        /// Last id of the previous page.
+        #[serde(default)]
+        after: Option<RobotId>,
+        /// Rows wanted.
+        #[serde(default = "default_page")]
+        limit: usize,
+    },
     /// Stop the server cleanly.
     Shutdown,
+}
+
+/// Most robot rows in one `status` or `robots` response: a larger fleet is
+/// summarised (`robots_total` says how many there are) and read page by
+/// page with [`Request::Robots`].
+pub const MAX_STATUS_ROWS: usize = 1024;
+
+fn default_page() -> usize {
+    MAX_STATUS_ROWS
 }
 
 /// The answer to a [`Request`].
@@ -69,6 +89,13 @@ pub enum Response {
     Sent {
         /// Robots reached.
         robots: usize,
+    },
+    /// Answer to [`Request::Robots`].
+    Robots {
+        /// The rows, by increasing id.
+        robots: Vec<RobotStatus>,
+        /// The `after` of the next page, or null after the last.
+        next: Option<RobotId>,
     },
     /// Answer to [`Request::Shutdown`].
     ShuttingDown,
@@ -121,13 +148,75 @@ pub struct FleetStatus {
     /// are retried.
     #[serde(default)]
     pub link_errors: BTreeMap<String, String>,
+    /// Robots known; `robots` holds the first [`MAX_STATUS_ROWS`] of them.
+    #[serde(default)]
+    pub robots_total: usize,
+    /// The server's own counters: connections and requests it refused.
+    #[serde(default)]
+    pub server: ServerCounters,
+}
+
+/// What the server refused or gave up on, over its whole run (none of it
+/// belongs to a robot).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ServerCounters {
+    /// `accept` calls that failed (out of file descriptors, ...); each is
+    /// followed by a back-off pause.
+    pub accept_errors: u64,
+    /// Robot connections closed at once because `max_robot_links` links
+    /// were open.
+    pub robot_links_refused: u64,
+    /// Controller connections closed at once because `max_controllers`
+    /// were open.
+    pub controllers_refused: u64,
+    /// Robot connections closed at once because no legacy id was free.
+    pub legacy_ids_exhausted: u64,
+    /// Links refused because their `Hello` named a robot whose link is alive.
+    pub id_conflicts: u64,
+    /// Links closed because nothing valid arrived within the idle timeout.
+    pub idle_links_closed: u64,
+    /// Links closed because a write made no progress within the write
+    /// timeout (a peer that stopped reading).
+    pub write_timeouts: u64,
+    /// Records of departed robots forgotten to keep within
+    /// `max_departed_records`.
+    pub records_expired: u64,
+    /// Control requests refused for a missing or wrong token.
+    pub control_unauthorized: u64,
 }
 
 impl FleetStatus {
-    /// Summarise `fleet` at server time `now`.
+    /// Summarise `fleet` at server time `now` (the first
+    /// [`MAX_STATUS_ROWS`] robots get a row).
     pub fn of(fleet: &Fleet, now: Duration) -> Self {
-        let robots: Vec<RobotStatus> = fleet
+        let robots = Self::rows(fleet, now, None, MAX_STATUS_ROWS);
+        let q = fleet.latency_quantiles_us(&[0.5, 0.99]);
+        Self {
+            uptime_ms: now.as_millis() as u64,
+            connected: fleet.robots().filter(|(_, r)| r.connected).count(),
+            totals: fleet.totals(),
+            rtt_p50_us: q[0],
+            rtt_p99_us: q[1],
+            robots,
+            link_errors: BTreeMap::new(),
+            robots_total: fleet.len(),
+            server: ServerCounters::default(),
+        }
+    }
+
+    /// Rows of the robots with an id above `after`, at most `limit`
+    /// (capped at [`MAX_STATUS_ROWS`]).
+    pub fn rows(
+        fleet: &Fleet,
+        now: Duration,
+        after: Option<RobotId>,
+        limit: usize,
+    ) -> Vec<RobotStatus> {
+        fleet
             .robots()
+            .filter(|(id, _)| after.is_none_or(|a| *id > a))
+            .take(limit.min(MAX_STATUS_ROWS))
             .map(|(id, r)| RobotStatus {
                 id,
                 name: r.name.clone(),
@@ -141,17 +230,7 @@ impl FleetStatus {
                     .latest
                     .map(|l| now.saturating_sub(l.received_at).as_millis() as u64),
             })
-            .collect();
-        let q = fleet.latency_quantiles_us(&[0.5, 0.99]);
-        Self {
-            uptime_ms: now.as_millis() as u64,
-            connected: robots.iter().filter(|r| r.connected).count(),
-            totals: fleet.totals(),
-            rtt_p50_us: q[0],
-            rtt_p99_us: q[1],
-            robots,
-            link_errors: BTreeMap::new(),
-        }
+            .collect()
     }
 
     /// A fixed-width terminal table, one line per robot, totals last.

@@ -10,7 +10,7 @@
 //! [`Fleet`] is driven by the transport layer (or by a test) with plain
 //! events and explicit times, which keeps it deterministic.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
@@ -98,6 +98,21 @@ pub struct Counters {
     pub commands_invalid: u64,
     /// Times this robot's link came up; more than 1 means it reconnected.
     pub connections: u64,
+    /// Commands the server refused because the link's bounded command
+    /// queue was full (the controller got an error; never sent).
+    #[serde(default)]
+    pub commands_queue_full: u64,
+    /// Wheel commands replaced in the link's queue by a newer one before
+    /// they were sent (never sent, not in `commands_sent`).
+    #[serde(default)]
+    pub commands_coalesced: u64,
+    /// Commands still in the link's queue when the link ended (never sent).
+    #[serde(default)]
+    pub commands_dropped: u64,
+    /// Links refused because they said `Hello` with this robot's id while
+    /// its link was alive (docs/protocol.md section 3.2).
+    #[serde(default)]
+    pub id_conflicts: u64,
 }
 
 /// Summary of command round-trip times, in microseconds.
@@ -250,6 +265,16 @@ pub enum FleetEvent {
     },
     /// A command was sent.
     CommandSent,
+    /// A command was refused: the link's command queue was full.
+    CommandQueueFull,
+    /// A queued wheel command was replaced by a newer one before it was
+    /// sent.
+    CommandCoalesced,
+    /// Queued commands were dropped unsent because the link ended.
+    CommandsDropped(u64),
+    /// A second link claimed this robot's id while its link was alive, and
+    /// was refused.
+    IdConflict,
     /// A command that expected an answer got none in time.
     CommandUnanswered,
     /// A command could not be encoded for the link and was not sent.
@@ -299,7 +324,13 @@ impl Fleet {
     /// Apply one event of robot `id` at server time `now`.
     pub fn apply(&mut self, id: RobotId, event: FleetEvent, now: Duration) {
         let r = self.robots.entry(id).or_default();
-        r.last_heard = Some(now);
+        // Refusals are the server's doing, not something the link carried.
+        if !matches!(
+            event,
+            FleetEvent::CommandQueueFull | FleetEvent::IdConflict | FleetEvent::CommandCoalesced
+        ) {
+            r.last_heard = Some(now);
+        }
         match event {
             FleetEvent::Connected { protocol, name } => {
                 r.protocol = Some(protocol);
@@ -348,6 +379,10 @@ impl Fleet {
                 r.latency.record(rtt);
             }
             FleetEvent::CommandSent => r.counters.commands_sent += 1,
+            FleetEvent::CommandQueueFull => r.counters.commands_queue_full += 1,
+            FleetEvent::CommandCoalesced => r.counters.commands_coalesced += 1,
+            FleetEvent::CommandsDropped(n) => r.counters.commands_dropped += n,
+            FleetEvent::IdConflict => r.counters.id_conflicts += 1,
             FleetEvent::CommandUnanswered => r.counters.commands_unanswered += 1,
             FleetEvent::CommandInvalid => r.counters.commands_invalid += 1,
             FleetEvent::CommandRetransmitted => r.counters.commands_retransmitted += 1,
@@ -425,8 +460,57 @@ impl Fleet {
             t.commands_retransmitted += c.commands_retransmitted;
             t.commands_superseded += c.commands_superseded;
             t.connections += c.connections;
+            t.commands_queue_full += c.commands_queue_full;
+            t.commands_coalesced += c.commands_coalesced;
+            t.commands_dropped += c.commands_dropped;
+            t.id_conflicts += c.id_conflicts;
         }
         t
+    }
+
+    /// Number of robots known, connected or not.
+    pub fn len(&self) -> usize {
+        self.robots.len()
+    }
+
+    /// Whether no robot is known.
+    pub fn is_empty(&self) -> bool {
+        self.robots.is_empty()
+    }
+
+    /// Keep at most `max` records of robots whose link is down: the ones
+    /// heard from longest ago are forgotten first (their ids become free
+    /// again, section 3.2 of docs/protocol.md). Returns how many were
+    /// forgotten.
+    ///
+    /// ```
+    /// use std::time::Duration;
+    /// use evobot_proto::fleet::{Fleet, FleetEvent, Protocol};
+    /// let mut f = Fleet::default();
+    /// for id in 0..5u16 {
+    ///     let t = Duration::from_secs(u64::from(id));
+    ///     f.apply(id, FleetEvent::Connected { protocol: Protocol::V2, name: String::new() }, t);
+    ///     if id != 0 { f.apply(id, FleetEvent::Disconnected, t); }
+    /// }
+    /// assert_eq!(f.prune_departed(2), 2);
+    /// assert_eq!(f.robots().map(|(id, _)| id).collect::<Vec<_>>(), [0, 3, 4]);
+    /// ```
+    pub fn prune_departed(&mut self, max: usize) -> usize {
+        let mut departed: Vec<(Option<Duration>, RobotId)> = self
+            .robots
+            .iter()
+            .filter(|(_, r)| !r.connected)
+            .map(|(id, r)| (r.last_heard, *id))
+            .collect();
+        if departed.len() <= max {
+            return 0;
+        }
+        departed.sort_unstable();
+        let n = departed.len() - max;
+        for (_, id) in &departed[..n] {
+            self.robots.remove(id);
+        }
+        n
     }
 
     /// Round-trip quantiles over all robots' kept samples, microseconds.
@@ -438,6 +522,78 @@ impl Fleet {
             }
         }
         qs.iter().map(|&q| all.quantile_us(q)).collect()
+    }
+}
+
+/// No legacy robot id is free.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("every legacy robot id from {first} to 65535 is in use")]
+pub struct IdsExhausted {
+    /// First id of the legacy range.
+    pub first: RobotId,
+}
+
+/// The ids the server gives to TCP links (which may turn out legacy, and
+/// have no id on the wire): `first..=65535`, never below `first` (the v2
+/// robots' own ids), and never an id whose robot is known or whose link is
+/// still open (docs/protocol.md section 3.2).
+///
+/// ```
+/// use evobot_proto::fleet::LegacyIds;
+/// let mut ids = LegacyIds::new(0xFFFE);
+/// assert_eq!(ids.allocate(|_| false), Ok(0xFFFE));
+/// assert_eq!(ids.allocate(|_| false), Ok(0xFFFF));
+/// assert!(ids.allocate(|_| false).is_err()); // never wraps to 0
+/// ids.release(0xFFFE);
+/// assert_eq!(ids.allocate(|_| false), Ok(0xFFFE));
+/// ```
+#[derive(Debug, Clone)]
+pub struct LegacyIds {
+    first: RobotId,
+    next: RobotId,
+    reserved: BTreeSet<RobotId>,
+}
+
+impl LegacyIds {
+    /// The range `first..=65535`.
+    pub fn new(first: RobotId) -> Self {
+        Self {
+            first,
+            next: first,
+            reserved: BTreeSet::new(),
+        }
+    }
+
+    /// Reserve the next free id at or after the last one given (cycling in
+    /// the range), skipping reserved ids and those `known` says are taken.
+    pub fn allocate(&mut self, known: impl Fn(RobotId) -> bool) -> Result<RobotId, IdsExhausted> {
+        let size = u32::from(RobotId::MAX - self.first) + 1;
+        let mut id = self.next.max(self.first);
+        for _ in 0..size {
+            let candidate = id;
+            id = if id == RobotId::MAX {
+                self.first
+            } else {
+                id + 1
+            };
+            if !self.reserved.contains(&candidate) && !known(candidate) {
+                self.reserved.insert(candidate);
+                self.next = id;
+                return Ok(candidate);
+            }
+        }
+        Err(IdsExhausted { first: self.first })
+    }
+
+    /// Give back an id reserved by [`LegacyIds::allocate`] (its link ended;
+    /// a robot record under that id still keeps it taken).
+    pub fn release(&mut self, id: RobotId) {
+        self.reserved.remove(&id);
+    }
+
+    /// Ids reserved now.
+    pub fn reserved(&self) -> usize {
+        self.reserved.len()
     }
 }
 

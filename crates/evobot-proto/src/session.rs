@@ -45,6 +45,16 @@ pub struct SessionConfig {
     pub partial_timeout: Duration,
     /// How often the link task calls [`Session::tick`].
     pub tick_interval: Duration,
+    /// A link that has delivered no valid frame (no v2 frame, no legacy
+    /// line that decodes) this long after it opened is closed: it reports
+    /// [`SessionEvent::TimedOut`] and [`Session::idle`] is true. Silent or
+    /// garbage-only peers would otherwise hold a link and a robot record
+    /// forever (docs/protocol.md section 3.1).
+    pub idle_timeout: Duration,
+    /// Commands sent and still waiting for their answer at most; while this
+    /// many are pending, [`Session::can_send_command`] is false and the
+    /// server leaves further commands in the link's bounded queue.
+    pub max_in_flight: usize,
 }
 
 impl Default for SessionConfig {
@@ -58,6 +68,8 @@ impl Default for SessionConfig {
             answer_timeout: Duration::from_secs(2),
             partial_timeout: Duration::from_millis(200),
             tick_interval: Duration::from_millis(20),
+            idle_timeout: Duration::from_secs(10),
+            max_in_flight: 32,
         }
     }
 }
@@ -76,8 +88,10 @@ pub enum SessionEvent {
     },
     /// Something for the fleet's bookkeeping of the identified robot.
     Fleet(FleetEvent),
-    /// v2: nothing valid arrived for [`SessionConfig::link_timeout`]: the
-    /// link is lost and should be closed.
+    /// v2: nothing valid arrived for [`SessionConfig::link_timeout`]; or,
+    /// on any link, nothing valid ever arrived within
+    /// [`SessionConfig::idle_timeout`] ([`Session::idle`]): the link is lost
+    /// and should be closed.
     TimedOut,
     /// v2: the robot said `Bye`; the link should be closed.
     Closed,
@@ -87,6 +101,94 @@ pub enum SessionEvent {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 #[error("the link's robot is not identified yet")]
 pub struct NotIdentified;
+
+/// A link's command queue was full: the command was not queued.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("the link's command queue is full ({capacity} commands)")]
+pub struct QueueFull {
+    /// The queue's capacity.
+    pub capacity: usize,
+}
+
+/// The bounded queue of commands waiting for a link to take them (the
+/// server keeps one per link, between the controllers and the link task).
+///
+/// Policy when full: a new command is refused with [`QueueFull`] (the
+/// server counts it `commands_queue_full` and answers the controller with
+/// an error), never queued beyond the bound and never dropping an older
+/// command silently. A `SetWheelSpeeds` always supersedes every older
+/// `SetWheelSpeeds` still queued (they are removed and counted by the
+/// caller as `commands_coalesced`), as v2 supersedes an unacknowledged one
+/// on the wire; so a stream of wheel commands never fills a queue, and a
+/// robot is always driven by the newest one.
+///
+/// ```
+/// use evobot_proto::message::Command;
+/// use evobot_proto::session::CommandQueue;
+/// let wheels = |s| Command::SetWheelSpeeds { left_mm_s: s, right_mm_s: s, stop_after_ms: 0 };
+/// let mut q = CommandQueue::new(2);
+/// assert_eq!(q.push(wheels(1)), Ok(0));
+/// assert_eq!(q.push(Command::Stop), Ok(0));
+/// assert!(q.push(Command::ReadIr).is_err());
+/// assert_eq!(q.push(wheels(2)), Ok(1)); // replaces wheels(1)
+/// assert_eq!(q.pop(), Some(Command::Stop));
+/// assert_eq!(q.pop(), Some(wheels(2)));
+/// ```
+#[derive(Debug, Clone)]
+pub struct CommandQueue {
+    capacity: usize,
+    queue: VecDeque<Command>,
+}
+
+impl CommandQueue {
+    /// An empty queue of at most `capacity` commands (at least 1).
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            capacity: capacity.max(1),
+            queue: VecDeque::new(),
+        }
+    }
+
+    /// Queue `command`; returns how many older wheel commands it replaced.
+    pub fn push(&mut self, command: Command) -> Result<usize, QueueFull> {
+        let mut superseded = 0;
+        if matches!(command, Command::SetWheelSpeeds { .. }) {
+            let before = self.queue.len();
+            self.queue
+                .retain(|c| !matches!(c, Command::SetWheelSpeeds { .. }));
+            superseded = before - self.queue.len();
+        }
+        if self.queue.len() >= self.capacity {
+            return Err(QueueFull {
+                capacity: self.capacity,
+            });
+        }
+        self.queue.push_back(command);
+        Ok(superseded)
+    }
+
+    /// The oldest queued command.
+    pub fn pop(&mut self) -> Option<Command> {
+        self.queue.pop_front()
+    }
+
+    /// Commands queued.
+    pub fn len(&self) -> usize {
+        self.queue.len()
+    }
+
+    /// Whether nothing is queued.
+    pub fn is_empty(&self) -> bool {
+        self.queue.is_empty()
+    }
+
+    /// Empty the queue; returns how many commands it held.
+    pub fn clear(&mut self) -> usize {
+        let n = self.queue.len();
+        self.queue.clear();
+        n
+    }
+}
 
 /// A command waiting for its answer.
 #[derive(Debug, Clone)]
@@ -235,6 +337,10 @@ pub struct Session {
     last_hello: Option<(u32, u32)>,
     /// Server time bytes last arrived.
     last_bytes: Duration,
+    /// Whether any valid frame (v2 frame or decoded legacy line) arrived.
+    heard_valid: bool,
+    /// Closed for want of any valid frame within the idle timeout.
+    idle: bool,
 }
 
 /// Bytes kept to recognise the protocol: the newest ones, as a sliding
@@ -283,7 +389,50 @@ impl Session {
             timed_out: false,
             last_hello: None,
             last_bytes: now,
+            heard_valid: false,
+            idle: false,
         }
+    }
+
+    /// Server time the link last delivered a valid frame (the link's opening
+    /// before any).
+    pub fn last_heard(&self) -> Duration {
+        self.last_heard
+    }
+
+    /// Whether the link was given up because nothing valid ever arrived
+    /// within [`SessionConfig::idle_timeout`].
+    pub fn idle(&self) -> bool {
+        self.idle
+    }
+
+    /// Whether a new command may be given now: the robot is identified and
+    /// fewer than [`SessionConfig::max_in_flight`] commands wait for their
+    /// answer.
+    pub fn can_send_command(&self) -> bool {
+        let identified = match self.state {
+            State::Negotiating { .. } | State::V2 { robot_id: None, .. } => false,
+            State::Legacy { .. } | State::V2 { .. } => true,
+        };
+        identified && self.pending.len() < self.config.max_in_flight
+    }
+
+    /// Refuse the identity this link just announced (the server found it
+    /// taken by a live link, docs/protocol.md section 3.2): whatever was
+    /// queued for sending (the `HelloAck`) is withdrawn, a v2 robot is told
+    /// `Bye(Other)`, and [`SessionEvent::Closed`] follows. Nothing more is
+    /// reported for that robot.
+    pub fn refuse_identity(&mut self, now: Duration) {
+        self.transmit.clear();
+        self.pending.clear();
+        if let State::V2 { robot_id, .. } = &mut self.state
+            && let Some(id) = robot_id.take()
+        {
+            self.send_v2_to(id, v2::Message::Bye(v2::ByeReason::Other), now);
+        }
+        self.timed_out = true;
+        self.events.clear();
+        self.events.push_back(SessionEvent::Closed);
     }
 
     /// How often the link task should call [`Session::tick`].
@@ -335,6 +484,16 @@ impl Session {
 
     /// Time passed: negotiation timeout, heartbeats, answer timeouts.
     pub fn tick(&mut self, now: Duration) {
+        if !self.heard_valid
+            && !self.timed_out
+            && now.saturating_sub(self.started) >= self.config.idle_timeout
+        {
+            self.timed_out = true;
+            self.idle = true;
+            self.fail_pending();
+            self.events.push_back(SessionEvent::TimedOut);
+            return;
+        }
         if matches!(self.state, State::Negotiating { .. })
             && now.saturating_sub(self.started) >= self.config.negotiation_timeout
         {
@@ -576,6 +735,8 @@ impl Session {
                 }
                 if !got.is_empty() {
                     *probe = None;
+                    self.heard_valid = true;
+                    self.last_heard = now;
                 }
                 for msg in got {
                     self.on_legacy(msg, now);
@@ -649,6 +810,7 @@ impl Session {
             if let State::V2 { robot_id, .. } = &mut self.state {
                 *robot_id = Some(frame.robot_id);
             }
+            self.heard_valid = true;
             let name = if hello.name.is_empty() {
                 self.name.clone()
             } else {
