@@ -45,33 +45,47 @@ fn all_strategies() -> Vec<ReplayLearnerConfig> {
     ]
 }
 
-/// A corridor of `n` cells: B at the right end, T at the left end, starts
-/// in the middle.
-fn secondary(n: usize, cfg: &AgentConfig, seed: u64) -> Result<Vec<EpisodeOf>, AgentError> {
+/// A secondary-task run in a corridor of `n` cells (B at the right end, T
+/// at the left end, starts in the middle), handed to `f`.
+fn with_secondary<R>(
+    n: usize,
+    cfg: &AgentConfig,
+    seed: u64,
+    f: impl FnOnce(
+        SecondaryRun<'_, Corridor, Tabular, Goal, Goal, fn(&usize) -> usize, usize>,
+    ) -> Result<R, AgentError>,
+) -> Result<R, AgentError> {
     let features = Tabular::new(n)?;
-    let b = GoalTask::new(move |s: &usize| *s == n - 1, GoalRewards::NAVIGATION);
-    let t = GoalTask::new(|s: &usize| *s == 0, GoalRewards::NAVIGATION);
+    let b: Goal = GoalTask::new(
+        Box::new(move |s: &usize| *s == n - 1),
+        GoalRewards::NAVIGATION,
+    );
+    let t: Goal = GoalTask::new(Box::new(|s: &usize| *s == 0), GoalRewards::NAVIGATION);
     let setup = TwoTasks {
         features: &features,
         primary: &b,
         secondary: &t,
-        replay_state: |s: &usize| *s,
+        replay_state: (|s: &usize| *s) as fn(&usize) -> usize,
     };
-    let mut run = SecondaryRun::new(
-        Corridor::new(n)?.with_start(n / 2),
-        setup,
-        cfg,
-        Seed::root(seed),
-    )?;
-    let mut episodes = Vec::new();
-    for _ in 0..cfg.episodes {
-        let r = run.episode()?;
-        episodes.push(EpisodeOf {
-            steps: r.steps,
-            made: r.replay_updates,
-        });
-    }
-    Ok(episodes)
+    let env = Corridor::new(n)?.with_start(n / 2);
+    f(SecondaryRun::new(env, setup, cfg, Seed::root(seed))?)
+}
+
+/// A goal task with a boxed predicate, so the two tasks share one type.
+type Goal = GoalTask<Box<dyn Fn(&usize) -> bool>>;
+
+/// Every episode of a secondary-task run, one by one.
+fn secondary(n: usize, cfg: &AgentConfig, seed: u64) -> Result<Vec<EpisodeOf>, AgentError> {
+    with_secondary(n, cfg, seed, |mut run| {
+        (0..cfg.episodes)
+            .map(|_| {
+                run.episode().map(|r| EpisodeOf {
+                    steps: r.steps,
+                    made: r.replay_updates,
+                })
+            })
+            .collect()
+    })
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -81,19 +95,7 @@ struct EpisodeOf {
 }
 
 fn secondary_output(n: usize, cfg: &AgentConfig, seed: u64) -> SecondaryOutput {
-    let features = Tabular::new(n).expect("features");
-    let b = GoalTask::new(move |s: &usize| *s == n - 1, GoalRewards::NAVIGATION);
-    let t = GoalTask::new(|s: &usize| *s == 0, GoalRewards::NAVIGATION);
-    let setup = TwoTasks {
-        features: &features,
-        primary: &b,
-        secondary: &t,
-        replay_state: |s: &usize| *s,
-    };
-    let env = Corridor::new(n).expect("corridor").with_start(n / 2);
-    SecondaryRun::new(env, setup, cfg, Seed::root(seed))
-        .and_then(|r| r.run())
-        .expect("run")
+    with_secondary(n, cfg, seed, |run| run.run()).expect("run")
 }
 
 fn primary_output(n: usize, cfg: &AgentConfig, seed: u64) -> PrimaryOutput {
