@@ -34,6 +34,9 @@ pub struct RunStats {
     pub stale: Vec<String>,
     /// Cells whose file was unreadable or unparsable.
     pub corrupt: Vec<String>,
+    /// Worker threads used: `--jobs`, but never more than the cells to
+    /// compute (so `--jobs 10000` does not start 10,000 threads).
+    pub threads: usize,
 }
 
 impl RunStats {
@@ -181,6 +184,7 @@ pub fn run(
     }
     let bar = progress_bar(todo.len(), quiet);
     let threads = jobs.get().min(todo.len().max(1));
+    stats.threads = threads;
     if threads < jobs.get() {
         note(
             quiet,

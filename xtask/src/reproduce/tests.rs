@@ -385,3 +385,19 @@ fn f5_2_outputs_and_report() {
         serde_json::from_slice(&std::fs::read(&outcome.report_json).expect("json")).expect("parse");
     assert_eq!(json["sections"][0]["id"], "F5.2");
 }
+
+/// `--jobs 10000` used to build 10,000 threads and stall: the pool is
+/// capped at the number of cells to compute.
+#[test]
+fn the_pool_never_has_more_threads_than_cells() {
+    let registry = registry_with_noise();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut opts = options(dir.path(), 1);
+    opts.jobs = NonZeroUsize::new(10_000).expect("10000");
+    let outcome = run(&registry, &opts).expect("run");
+    assert_eq!(outcome.stats.computed.len(), 16);
+    assert_eq!(outcome.stats.threads, 16);
+    // Nothing to compute: one thread at most.
+    let again = run(&registry, &opts).expect("rerun");
+    assert!(again.stats.threads <= 1);
+}
