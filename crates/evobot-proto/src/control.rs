@@ -67,6 +67,10 @@ fn default_page() -> usize {
 }
 
 /// The answer to a [`Request`].
+// A reply is built once per request line and serialised at once: the size of
+// its largest variant (the status view with its counters) costs nothing
+// worth a box, which would change the type every client matches on.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "reply", rename_all = "snake_case")]
 pub enum Response {

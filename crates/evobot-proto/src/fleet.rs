@@ -109,6 +109,22 @@ pub struct Counters {
     /// Commands still in the link's queue when the link ended (never sent).
     #[serde(default)]
     pub commands_dropped: u64,
+    /// `commands_unanswered` by cause: no answer in time on a live link
+    /// ([`UnansweredCause::NoAnswer`]).
+    #[serde(default)]
+    pub unanswered_no_answer: u64,
+    /// ... the link timed out ([`UnansweredCause::LinkTimeout`]).
+    #[serde(default)]
+    pub unanswered_link_timeout: u64,
+    /// ... the robot restarted its session ([`UnansweredCause::RobotRestart`]).
+    #[serde(default)]
+    pub unanswered_robot_restart: u64,
+    /// ... the robot said `Bye` ([`UnansweredCause::RobotBye`]).
+    #[serde(default)]
+    pub unanswered_robot_bye: u64,
+    /// ... the link ended ([`UnansweredCause::LinkClosed`]).
+    #[serde(default)]
+    pub unanswered_link_closed: u64,
     /// Links refused because they said `Hello` with this robot's id while
     /// its link was alive (docs/protocol.md section 3.2).
     #[serde(default)]
@@ -224,6 +240,28 @@ pub struct RobotRecord {
     pub last_heard: Option<Duration>,
 }
 
+/// Why a command that was sent and expected an answer is counted
+/// unanswered (every `commands_unanswered` has exactly one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum UnansweredCause {
+    /// No answer within the answer window while the link stayed up: v2,
+    /// no acknowledgement of the frame or of any of its
+    /// `max_retransmits` retransmissions; legacy, no echo within
+    /// `answer_timeout`.
+    NoAnswer,
+    /// The link was declared lost while the command waited: the v2 link
+    /// timeout (nothing valid heard), or the idle timeout.
+    LinkTimeout,
+    /// The robot started a new session on the link (a new v2 `Hello`): it
+    /// will not acknowledge what the old session sent.
+    RobotRestart,
+    /// The robot said `Bye` while the command waited.
+    RobotBye,
+    /// The link ended while the command waited: end of stream, a read or
+    /// write error or timeout, eviction, or the server shutting down.
+    LinkClosed,
+}
+
 /// What a link reports to the fleet. Times are server times since start.
 #[derive(Debug, Clone, PartialEq)]
 pub enum FleetEvent {
@@ -275,8 +313,8 @@ pub enum FleetEvent {
     /// A second link claimed this robot's id while its link was alive, and
     /// was refused.
     IdConflict,
-    /// A command that expected an answer got none in time.
-    CommandUnanswered,
+    /// A command that expected an answer got none, for this reason.
+    CommandUnanswered(UnansweredCause),
     /// A command could not be encoded for the link and was not sent.
     CommandInvalid,
     /// A command frame was sent again.
@@ -383,7 +421,17 @@ impl Fleet {
             FleetEvent::CommandCoalesced => r.counters.commands_coalesced += 1,
             FleetEvent::CommandsDropped(n) => r.counters.commands_dropped += n,
             FleetEvent::IdConflict => r.counters.id_conflicts += 1,
-            FleetEvent::CommandUnanswered => r.counters.commands_unanswered += 1,
+            FleetEvent::CommandUnanswered(cause) => {
+                let c = &mut r.counters;
+                c.commands_unanswered += 1;
+                *match cause {
+                    UnansweredCause::NoAnswer => &mut c.unanswered_no_answer,
+                    UnansweredCause::LinkTimeout => &mut c.unanswered_link_timeout,
+                    UnansweredCause::RobotRestart => &mut c.unanswered_robot_restart,
+                    UnansweredCause::RobotBye => &mut c.unanswered_robot_bye,
+                    UnansweredCause::LinkClosed => &mut c.unanswered_link_closed,
+                } += 1;
+            }
             FleetEvent::CommandInvalid => r.counters.commands_invalid += 1,
             FleetEvent::CommandRetransmitted => r.counters.commands_retransmitted += 1,
             FleetEvent::CommandSuperseded => r.counters.commands_superseded += 1,
@@ -464,6 +512,11 @@ impl Fleet {
             t.commands_coalesced += c.commands_coalesced;
             t.commands_dropped += c.commands_dropped;
             t.id_conflicts += c.id_conflicts;
+            t.unanswered_no_answer += c.unanswered_no_answer;
+            t.unanswered_link_timeout += c.unanswered_link_timeout;
+            t.unanswered_robot_restart += c.unanswered_robot_restart;
+            t.unanswered_robot_bye += c.unanswered_robot_bye;
+            t.unanswered_link_closed += c.unanswered_link_closed;
         }
         t
     }

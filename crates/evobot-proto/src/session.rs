@@ -13,7 +13,7 @@
 use std::collections::VecDeque;
 use std::time::Duration;
 
-use crate::fleet::{FleetEvent, Protocol, RobotId};
+use crate::fleet::{FleetEvent, Protocol, RobotId, UnansweredCause};
 use crate::legacy;
 use crate::message::{Command, Reply, Uplink};
 use crate::reject::RejectCounts;
@@ -197,6 +197,9 @@ struct Pending {
     seq: Option<u32>,
     /// Legacy: the reply the firmware gives to it.
     answer: Option<AnswerKind>,
+    /// Legacy: the exact echo, for the commands whose answer repeats their
+    /// arguments (`w`, `M`, `K`, `k`).
+    echo: Option<Reply>,
     /// First sent; round trips are measured from here.
     sent_at: Duration,
     /// v2: the frame, for retransmission byte for byte.
@@ -259,6 +262,47 @@ impl AnswerKind {
             C::ReadFlow => Self::Flow,
             C::ReadIr => Self::Ir,
             C::ReadCurrent => Self::Current,
+            _ => return None,
+        })
+    }
+
+    /// The echo the firmware gives to `cmd`, for commands whose answer
+    /// repeats their arguments (`ros_shell_connection`'s `sprintf`s of the
+    /// parsed values).
+    fn echo_of(cmd: &Command) -> Option<Reply> {
+        Some(match *cmd {
+            Command::SetWheelSpeeds {
+                left_mm_s,
+                right_mm_s,
+                stop_after_ms,
+            } => Reply::Motor {
+                left_mm_s,
+                right_mm_s,
+                stop_after_ms: i32::try_from(stop_after_ms).unwrap_or(i32::MAX),
+            },
+            Command::MotorScale {
+                left_pct,
+                right_pct,
+            } => Reply::MotorScale {
+                left_pct,
+                right_pct,
+            },
+            Command::EncoderCalibration {
+                increment_milli,
+                wheelbase_milli,
+            } => Reply::EncoderCalibration {
+                increment_milli,
+                wheelbase_milli,
+            },
+            Command::FlowCalibration {
+                left_px_per_mm_milli,
+                right_px_per_mm_milli,
+                distance_um,
+            } => Reply::FlowCalibration {
+                left_px_per_mm_milli,
+                right_px_per_mm_milli,
+                distance_um,
+            },
             _ => return None,
         })
     }
@@ -490,7 +534,7 @@ impl Session {
         {
             self.timed_out = true;
             self.idle = true;
-            self.fail_pending();
+            self.fail_pending(UnansweredCause::LinkTimeout);
             self.events.push_back(SessionEvent::TimedOut);
             return;
         }
@@ -525,7 +569,7 @@ impl Session {
             if now.saturating_sub(self.last_heard) >= self.config.link_timeout {
                 if !self.timed_out {
                     self.timed_out = true;
-                    self.fail_pending();
+                    self.fail_pending(UnansweredCause::LinkTimeout);
                     self.events.push_back(SessionEvent::TimedOut);
                 }
                 return;
@@ -559,7 +603,9 @@ impl Session {
             }
             for _ in 0..failed {
                 self.events
-                    .push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
+                    .push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered(
+                        UnansweredCause::NoAnswer,
+                    )));
             }
         } else {
             while let Some(p) = self.pending.front() {
@@ -568,7 +614,9 @@ impl Session {
                 }
                 self.pending.pop_front();
                 self.events
-                    .push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
+                    .push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered(
+                        UnansweredCause::NoAnswer,
+                    )));
             }
         }
     }
@@ -577,7 +625,7 @@ impl Session {
     /// still waiting for an answer are counted unanswered, and a v2 robot is
     /// told `Bye(Shutdown)` (queued; the caller sends it if it still can).
     pub fn close(&mut self, now: Duration) {
-        self.fail_pending();
+        self.fail_pending(UnansweredCause::LinkClosed);
         if matches!(
             self.state,
             State::V2 {
@@ -590,10 +638,10 @@ impl Session {
         }
     }
 
-    fn fail_pending(&mut self) {
+    fn fail_pending(&mut self, cause: UnansweredCause) {
         for _ in self.pending.drain(..) {
             self.events
-                .push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered));
+                .push_back(SessionEvent::Fleet(FleetEvent::CommandUnanswered(cause)));
         }
     }
 
@@ -621,6 +669,7 @@ impl Session {
                     self.pending.push_back(Pending {
                         seq: None,
                         answer: Some(answer),
+                        echo: AnswerKind::echo_of(&command),
                         sent_at: now,
                         frame: Vec::new(),
                         last_sent: now,
@@ -646,6 +695,7 @@ impl Session {
                 self.pending.push_back(Pending {
                     seq: Some(seq),
                     answer: None,
+                    echo: None,
                     sent_at: now,
                     frame,
                     last_sent: now,
@@ -766,8 +816,18 @@ impl Session {
                     }))
             }
             Uplink::Reply(reply) => {
+                // The firmware answers in order, but an answer lost on the
+                // way leaves its command pending: an echo that repeats its
+                // command's arguments is matched to that command, not to
+                // the oldest one of its kind (whose echo was the lost one),
+                // so a loss neither shifts every later round trip by a
+                // command period nor is charged to a later command.
                 if let Some(kind) = AnswerKind::of_reply(&reply)
-                    && let Some(i) = self.pending.iter().position(|p| p.answer == Some(kind))
+                    && let Some(i) = self
+                        .pending
+                        .iter()
+                        .position(|p| p.answer == Some(kind) && p.echo.as_ref() == Some(&reply))
+                        .or_else(|| self.pending.iter().position(|p| p.answer == Some(kind)))
                 {
                     let p = self.pending.remove(i).expect("index from position");
                     self.events
@@ -849,7 +909,7 @@ impl Session {
             self.uplink_seq = v2::SeqTracker::new();
             self.uplink_seq.observe(frame.seq);
             self.last_robot_time = frame.robot_time_ms;
-            self.fail_pending();
+            self.fail_pending(UnansweredCause::RobotRestart);
             self.send_v2(answer, now);
             return;
         }
@@ -931,7 +991,7 @@ impl Session {
             // The robot is going away: end the link now rather than wait
             // for the timeout.
             v2::Message::Bye(_) => {
-                self.fail_pending();
+                self.fail_pending(UnansweredCause::RobotBye);
                 self.events.push_back(SessionEvent::Closed);
             }
             // Robots never send these; ignore rather than fail.

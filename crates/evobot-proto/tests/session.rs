@@ -4,8 +4,9 @@
 
 use std::time::Duration;
 
-use evobot_proto::fleet::{FleetEvent, Protocol};
-use evobot_proto::message::Command;
+use evobot_proto::fleet::{FleetEvent, Protocol, UnansweredCause};
+use evobot_proto::legacy;
+use evobot_proto::message::{Command, Reply, Uplink};
 use evobot_proto::session::{Session, SessionConfig, SessionEvent};
 use evobot_proto::v2::{self, AckStatus, CommandAck, Frame, Hello, Message, VersionSet};
 
@@ -99,7 +100,10 @@ fn unacknowledged_commands_are_resent_byte_for_byte_then_counted_unanswered() {
         3
     );
     assert_eq!(
-        count(&evs, |e| matches!(e, FleetEvent::CommandUnanswered)),
+        count(&evs, |e| matches!(
+            e,
+            FleetEvent::CommandUnanswered(UnansweredCause::NoAnswer)
+        )),
         1
     );
 }
@@ -148,7 +152,7 @@ fn acks_end_retransmission_and_refusals_are_told_apart() {
         1
     );
     assert_eq!(
-        count(&evs, |e| matches!(e, FleetEvent::CommandUnanswered)),
+        count(&evs, |e| matches!(e, FleetEvent::CommandUnanswered(_))),
         0
     );
 }
@@ -194,7 +198,10 @@ fn a_new_hello_is_a_restart_and_the_same_hello_twice_a_duplicate() {
     s.receive(&frame(0, 5, hello()), ms(130));
     let evs = events(&mut s);
     assert_eq!(
-        count(&evs, |e| matches!(e, FleetEvent::CommandUnanswered)),
+        count(&evs, |e| matches!(
+            e,
+            FleetEvent::CommandUnanswered(UnansweredCause::RobotRestart)
+        )),
         1
     );
     assert!(matches!(sent(&mut s)[0].message, Message::HelloAck(_)));
@@ -217,8 +224,45 @@ fn bye_closes_silence_times_out_and_close_counts_what_is_pending() {
     }
     let evs = events(&mut s);
     assert!(evs.contains(&SessionEvent::TimedOut));
+    // Its retransmissions ran out (4 x 300 ms) before the link timeout.
     assert_eq!(
-        count(&evs, |e| matches!(e, FleetEvent::CommandUnanswered)),
+        count(&evs, |e| matches!(
+            e,
+            FleetEvent::CommandUnanswered(UnansweredCause::NoAnswer)
+        )),
+        1
+    );
+    // One sent within the retransmission horizon of the timeout goes with
+    // the link.
+    let mut s = identified();
+    s.send_command(Command::ReadImu, ms(1_500)).unwrap();
+    for t in (20..=2100).step_by(20) {
+        s.tick(ms(t));
+    }
+    let evs = events(&mut s);
+    assert!(evs.contains(&SessionEvent::TimedOut));
+    assert_eq!(
+        count(&evs, |e| matches!(
+            e,
+            FleetEvent::CommandUnanswered(UnansweredCause::LinkTimeout)
+        )),
+        1
+    );
+    assert_eq!(
+        count(&evs, |e| matches!(e, FleetEvent::CommandUnanswered(_))),
+        1
+    );
+
+    // A robot that says Bye takes its pending commands with it.
+    let mut s = identified();
+    s.send_command(Command::ReadIr, ms(10)).unwrap();
+    s.receive(&frame(1, 20, Message::Bye(v2::ByeReason::Shutdown)), ms(50));
+    let evs = events(&mut s);
+    assert_eq!(
+        count(&evs, |e| matches!(
+            e,
+            FleetEvent::CommandUnanswered(UnansweredCause::RobotBye)
+        )),
         1
     );
 
@@ -228,7 +272,10 @@ fn bye_closes_silence_times_out_and_close_counts_what_is_pending() {
     s.close(ms(20));
     let evs = events(&mut s);
     assert_eq!(
-        count(&evs, |e| matches!(e, FleetEvent::CommandUnanswered)),
+        count(&evs, |e| matches!(
+            e,
+            FleetEvent::CommandUnanswered(UnansweredCause::LinkClosed)
+        )),
         1
     );
     assert!(matches!(
@@ -305,4 +352,124 @@ fn frames_naming_another_robot_are_counted_and_dropped() {
     let evs = events(&mut s);
     assert_eq!(count(&evs, |e| matches!(e, FleetEvent::Heartbeat)), 1);
     assert_eq!(count(&evs, |e| matches!(e, FleetEvent::Sequence { .. })), 0);
+}
+
+/// A legacy session on which the robot is in machine mode.
+fn legacy_session() -> Session {
+    let mut s = Session::new(SessionConfig::default(), 5, "ttyUSB0", Duration::ZERO);
+    s.tick(ms(2_000));
+    let evs = events(&mut s);
+    assert!(evs.iter().any(|e| matches!(
+        e,
+        SessionEvent::Identified {
+            protocol: Protocol::Legacy,
+            ..
+        }
+    )));
+    let mut out = Vec::new();
+    while s.poll_transmit(&mut out) {}
+    assert_eq!(out, b"&");
+    s
+}
+
+fn legacy_line(reply: Reply) -> Vec<u8> {
+    let mut out = Vec::new();
+    legacy::encode_uplink(&Uplink::Reply(reply), &mut out).unwrap();
+    out
+}
+
+#[test]
+fn a_lost_legacy_echo_is_charged_to_its_own_command() {
+    // Regression: echoes were matched to the oldest pending command of their
+    // kind, so after one lost `L=...` echo every later wheel echo was taken
+    // for the previous command's (a round trip one command period too long)
+    // and the newest command was the one counted unanswered.
+    let mut s = legacy_session();
+    let w = |v| Command::SetWheelSpeeds {
+        left_mm_s: v,
+        right_mm_s: -v,
+        stop_after_ms: 500,
+    };
+    let echo = |v| Reply::Motor {
+        left_mm_s: v,
+        right_mm_s: -v,
+        stop_after_ms: 500,
+    };
+    s.send_command(w(50), ms(2_000)).unwrap();
+    // Its echo is lost. The next command's arrives 3 ms after it is sent.
+    s.send_command(w(70), ms(3_000)).unwrap();
+    s.receive(&legacy_line(echo(70)), ms(3_003));
+    let evs = events(&mut s);
+    let rtts: Vec<Duration> = evs
+        .iter()
+        .filter_map(|e| match e {
+            SessionEvent::Fleet(FleetEvent::CommandAcked { rtt }) => Some(*rtt),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(rtts, [ms(3)]);
+    // The first command, not the second, times out.
+    s.tick(ms(4_000));
+    let evs = events(&mut s);
+    assert_eq!(
+        count(&evs, |e| matches!(
+            e,
+            FleetEvent::CommandUnanswered(UnansweredCause::NoAnswer)
+        )),
+        1
+    );
+    s.tick(ms(5_100));
+    assert_eq!(
+        count(&events(&mut s), |e| matches!(
+            e,
+            FleetEvent::CommandUnanswered(_)
+        )),
+        0
+    );
+    // Readings carry nothing to tell commands apart: the oldest of the kind
+    // takes the answer, as before.
+    s.send_command(Command::ReadYaw, ms(6_000)).unwrap();
+    s.send_command(Command::ReadYaw, ms(6_010)).unwrap();
+    s.receive(&legacy_line(Reply::Yaw(1.5)), ms(6_020));
+    let evs = events(&mut s);
+    assert!(evs.contains(&SessionEvent::Fleet(FleetEvent::CommandAcked {
+        rtt: ms(20)
+    })));
+}
+
+#[test]
+fn unanswered_commands_are_counted_by_cause() {
+    use evobot_proto::fleet::Fleet;
+    let mut fleet = Fleet::default();
+    let t = Duration::ZERO;
+    fleet.apply(
+        1,
+        FleetEvent::Connected {
+            protocol: Protocol::V2,
+            name: "a".into(),
+        },
+        t,
+    );
+    for cause in [
+        UnansweredCause::NoAnswer,
+        UnansweredCause::LinkTimeout,
+        UnansweredCause::RobotRestart,
+        UnansweredCause::RobotBye,
+        UnansweredCause::LinkClosed,
+        UnansweredCause::LinkClosed,
+    ] {
+        fleet.apply(1, FleetEvent::CommandUnanswered(cause), t);
+    }
+    let c = fleet.totals();
+    assert_eq!(c.commands_unanswered, 6);
+    assert_eq!(
+        [
+            c.unanswered_no_answer,
+            c.unanswered_link_timeout,
+            c.unanswered_robot_restart,
+            c.unanswered_robot_bye,
+            c.unanswered_link_closed
+        ],
+        [1, 1, 1, 1, 2]
+    );
 }

@@ -4,25 +4,8 @@
 #![no_main]
 
 use evobot_proto::legacy::{CommandDecoder, UplinkDecoder, UplinkLimits};
+use evobot_proto_fuzz::chunks;
 use libfuzzer_sys::fuzz_target;
-
-/// Split `data`: the first byte seeds the chunk sizes, the rest is the
-/// stream.
-fn chunks(data: &[u8]) -> (Vec<usize>, &[u8]) {
-    let Some((&seed, stream)) = data.split_first() else {
-        return (vec![1], data);
-    };
-    let mut x = u32::from(seed) | 1;
-    let sizes = (0..16)
-        .map(|_| {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            1 + (x % 64) as usize
-        })
-        .collect();
-    (sizes, stream)
-}
 
 /// Feed `stream` in pieces of the given sizes (cycled) through `feed`,
 /// draining with `poll` after each piece.

@@ -6,26 +6,8 @@
 #![no_main]
 
 use evobot_proto::v2::{Decoder, Frame, Limits, encode};
+use evobot_proto_fuzz::chunks;
 use libfuzzer_sys::fuzz_target;
-
-/// Split `data`: the first byte seeds the chunk sizes, the rest is the
-/// stream.
-fn chunks(data: &[u8]) -> (Vec<usize>, &[u8]) {
-    let Some((&seed, stream)) = data.split_first() else {
-        return (vec![1], data);
-    };
-    let mut x = u32::from(seed) | 1;
-    let sizes = (0..16)
-        .map(|_| {
-            // xorshift32: cheap, deterministic chunk sizes 1..=64.
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            1 + (x % 64) as usize
-        })
-        .collect();
-    (sizes, stream)
-}
 
 fn run(stream: &[u8], sizes: &[usize]) -> (Vec<Frame>, Decoder) {
     let mut decoder = Decoder::new(Limits::default());

@@ -12,6 +12,16 @@
 //! robots to it over TCP, sends every robot a wheel command at a fixed rate
 //! through the control port, and at the end compares what the robots sent and
 //! what their fault injectors did with what the server counted.
+//!
+//! After the measured window it stops commanding and waits (`--drain`) for
+//! the commands in flight to be answered or given up, so that the run's end
+//! does not pass for lost commands; then it stops the robots. Every command
+//! the server sent and got no answer to is reported by cause
+//! (`unanswered_*`, on stderr and in the JSON: no answer after every
+//! retransmission, link timeout, robot restart, robot bye, link closed, still
+//! in flight at the stop), and `unanswered_accounted` checks that the causes
+//! add up and that every requested command was sent, coalesced or dropped
+//! and then acknowledged, refused, superseded or unanswered.
 
 use std::collections::BTreeMap;
 use std::net::SocketAddr;
@@ -83,6 +93,13 @@ struct Args {
     /// The server binary (default: evobot-server next to this one).
     #[arg(long)]
     server_bin: Option<PathBuf>,
+    /// After the measured window, wait up to this long, sending nothing,
+    /// for the commands in flight to be answered or given up (v2 gives up
+    /// after 4 x 300 ms, legacy after 2 s) before stopping the robots,
+    /// seconds; the wait ends as soon as nothing is in flight. Commands
+    /// still in flight then are counted `unanswered_at_stop`.
+    #[arg(long, default_value_t = 3.0)]
+    drain: f64,
     /// Write the report as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -114,11 +131,47 @@ struct LoadReport {
     server_lost_by_gap: u64,
     server_duplicates: u64,
     server_late: u64,
+    /// Commands the control port queued (the sum of its `Sent` answers to
+    /// this tool's broadcasts).
+    commands_requested: u64,
+    /// Commands the server refused because a link's queue was full (not in
+    /// `commands_requested`).
+    commands_queue_full: u64,
+    /// Queued wheel commands replaced by a newer one before being sent.
+    commands_coalesced: u64,
+    /// Queued commands dropped unsent because their link ended.
+    commands_dropped: u64,
     commands_sent: u64,
     commands_acked: u64,
+    /// Commands the robots acknowledged as not executed.
+    commands_refused: u64,
     commands_unanswered: u64,
     commands_retransmitted: u64,
+    /// Sent wheel commands replaced by a newer one before their ack (not
+    /// unanswered: a newer command took their place).
     commands_superseded: u64,
+    /// `commands_unanswered` by cause. No answer on a live link after every
+    /// retransmission (v2) or within the answer timeout (legacy).
+    unanswered_no_answer: u64,
+    /// The link timed out (the server heard nothing valid for the link
+    /// timeout) while they waited.
+    unanswered_link_timeout: u64,
+    /// The robot restarted its session (said Hello again, for example
+    /// after it timed the server out) while they waited.
+    unanswered_robot_restart: u64,
+    /// The robot said Bye while they waited.
+    unanswered_robot_bye: u64,
+    /// The link ended while they waited, before the robots were stopped.
+    unanswered_link_closed: u64,
+    /// Still in flight when the robots were stopped, after the drain: their
+    /// links ended under them.
+    unanswered_at_stop: u64,
+    /// The causes add up to `commands_unanswered`, and every requested
+    /// command is accounted for: requested = sent + coalesced + dropped and
+    /// sent = acked + refused + unanswered + superseded.
+    unanswered_accounted: bool,
+    /// Seconds the drain took (until nothing was in flight, or `--drain`).
+    drain_s: f64,
     /// Link connections the server saw (more than `robots` means some
     /// reconnected).
     connections: u64,
@@ -220,10 +273,12 @@ async fn run(args: Args) -> Result<(), String> {
     rates.check().map_err(|e| e.to_string())?;
     if !(args.seconds > 0.0
         && args.warmup >= 0.0
+        && args.drain >= 0.0
         && args.seconds.is_finite()
-        && args.warmup.is_finite())
+        && args.warmup.is_finite()
+        && args.drain.is_finite())
     {
-        return Err("--seconds must be > 0 and --warmup >= 0".into());
+        return Err("--seconds must be > 0, --warmup and --drain >= 0".into());
     }
     let server_bin = match &args.server_bin {
         Some(p) => p.clone(),
@@ -310,6 +365,7 @@ async fn run(args: Args) -> Result<(), String> {
     let window = Duration::from_secs_f64(args.seconds);
     let mut tick = tokio::time::interval(Duration::from_millis(args.command_every_ms.max(1)));
     let mut k = 0i32;
+    let mut requested = 0u64;
     while t0.elapsed() < window {
         tick.tick().await;
         k += 1;
@@ -319,14 +375,18 @@ async fn run(args: Args) -> Result<(), String> {
             right_mm_s: -speed,
             stop_after_ms: 500,
         };
-        control(
+        match control(
             control_addr,
             &Request::Send {
                 robot: None,
                 command: cmd,
             },
         )
-        .await?;
+        .await?
+        {
+            Response::Sent { robots } => requested += robots as u64,
+            other => return Err(format!("unexpected reply {other:?}")),
+        }
     }
     let measured = t0.elapsed().as_secs_f64();
     let cpu_after = cpu_ticks(pid);
@@ -334,6 +394,26 @@ async fn run(args: Args) -> Result<(), String> {
     let rss = status_kib(pid, "VmRSS:");
     let peak = status_kib(pid, "VmHWM:");
     let after_window = status(control_addr).await?;
+
+    // Let the commands in flight be answered (or given up) before the
+    // robots go: otherwise the last broadcast is counted unanswered only
+    // because the run ended under it.
+    let drain_start = Instant::now();
+    let drain = Duration::from_secs_f64(args.drain);
+    let mut drained = after_window.clone();
+    loop {
+        let t = &drained.totals;
+        let resolved =
+            t.commands_acked + t.commands_refused + t.commands_unanswered + t.commands_superseded;
+        let queued =
+            requested.saturating_sub(t.commands_sent + t.commands_coalesced + t.commands_dropped);
+        if (resolved >= t.commands_sent && queued == 0) || drain_start.elapsed() >= drain {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        drained = status(control_addr).await?;
+    }
+    let drain_s = drain_start.elapsed().as_secs_f64();
 
     // Stop the robots, let the last frames arrive, then read the totals.
     let _ = stop_tx.send(true);
@@ -370,6 +450,23 @@ async fn run(args: Args) -> Result<(), String> {
     let expected_lost = faults
         .broken()
         .saturating_sub(faults.trailing_broken + faults.leading_broken);
+    // Links that ended after the stop took their commands with them.
+    let at_stop = t
+        .unanswered_link_closed
+        .saturating_sub(drained.totals.unanswered_link_closed);
+    let unanswered_accounted = t.unanswered_no_answer
+        + t.unanswered_link_timeout
+        + t.unanswered_robot_restart
+        + t.unanswered_robot_bye
+        + drained.totals.unanswered_link_closed
+        + at_stop
+        == t.commands_unanswered
+        && requested == t.commands_sent + t.commands_coalesced + t.commands_dropped
+        && t.commands_sent
+            == t.commands_acked
+                + t.commands_refused
+                + t.commands_unanswered
+                + t.commands_superseded;
     let report = LoadReport {
         robots: args.robots,
         protocol: format!("{:?}", args.protocol).to_lowercase(),
@@ -393,11 +490,24 @@ async fn run(args: Args) -> Result<(), String> {
         server_lost_by_gap: t.lost,
         server_duplicates: t.duplicates,
         server_late: t.late,
+        commands_requested: requested,
+        commands_queue_full: t.commands_queue_full,
+        commands_coalesced: t.commands_coalesced,
+        commands_dropped: t.commands_dropped,
         commands_sent: t.commands_sent,
         commands_acked: t.commands_acked,
+        commands_refused: t.commands_refused,
         commands_unanswered: t.commands_unanswered,
         commands_retransmitted: t.commands_retransmitted,
         commands_superseded: t.commands_superseded,
+        unanswered_no_answer: t.unanswered_no_answer,
+        unanswered_link_timeout: t.unanswered_link_timeout,
+        unanswered_robot_restart: t.unanswered_robot_restart,
+        unanswered_robot_bye: t.unanswered_robot_bye,
+        unanswered_link_closed: drained.totals.unanswered_link_closed,
+        unanswered_at_stop: at_stop,
+        unanswered_accounted,
+        drain_s,
         connections: t.connections,
         robot_server_timeouts: reports.values().map(|r| r.firmware.server_timeouts).sum(),
         rtt_p50_us: after_window.rtt_p50_us,
@@ -417,6 +527,28 @@ async fn run(args: Args) -> Result<(), String> {
         loss_accounted: matches!(args.protocol, Proto::V2)
             .then_some(t.lost == expected_lost && t.duplicates == faults.duplicated),
     };
+    eprintln!(
+        "evobot-load: commands: {} requested, {} sent, {} acked, {} refused, {} superseded, \
+         {} coalesced, {} queue-full, {} dropped unsent; {} unanswered: {} no answer, \
+         {} link timeout, {} robot restart, {} robot bye, {} link closed, {} at stop \
+         (accounted: {})",
+        report.commands_requested,
+        report.commands_sent,
+        report.commands_acked,
+        report.commands_refused,
+        report.commands_superseded,
+        report.commands_coalesced,
+        report.commands_queue_full,
+        report.commands_dropped,
+        report.commands_unanswered,
+        report.unanswered_no_answer,
+        report.unanswered_link_timeout,
+        report.unanswered_robot_restart,
+        report.unanswered_robot_bye,
+        report.unanswered_link_closed,
+        report.unanswered_at_stop,
+        report.unanswered_accounted,
+    );
     let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     println!("{json}");
     if let Some(p) = &args.json {
