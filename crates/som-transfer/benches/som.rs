@@ -1,0 +1,94 @@
+//! Training speed beside MiniSom (`benches/minisom_peer.py` runs the same
+//! maps, data sizes, distances and iteration counts in MiniSom).
+//!
+//! - `kb_8x8_cosine/train_1000`: an 8 x 8 map over 1836-dimensional weight
+//!   vectors (204 features x 9 actions), cosine distance, Gaussian
+//!   neighbourhood, MiniSom's decay, 1000 single-sample iterations over 65
+//!   inputs (a knowledge-base update: 64 nodes plus a new task), with the
+//!   square growth rule checked after every iteration (capped at 64 nodes,
+//!   so both sides train the same map). `train_1000` uses
+//!   `Algorithm::Auto` (here the input-span form: 65 inputs span the
+//!   nodes' moves), `train_1000_direct` forces the per-step weight update.
+//! - `epoch_25x15_euclidean/one_epoch`: one epoch (16,000 draws) of the
+//!   public SOM benchmark job, 16,000 samples x 300 features, a 25 x 15
+//!   map, Euclidean distance, sigma and learning rate constant within the
+//!   epoch (as MiniSom's `use_epochs=True`).
+//! - `epoch_25x15_euclidean/one_epoch_cutoff_1e-12`: the same with nodes
+//!   whose neighbourhood value is below 1e-12 skipped (a speed option;
+//!   MiniSom has none).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use rand::RngExt;
+use rl_core::seed::Seed;
+use som_transfer::{Algorithm, Decay, Distance, GrowthKind, Schedule, Som, SomParams};
+use std::hint::black_box;
+use std::time::Duration;
+
+fn kb(c: &mut Criterion) {
+    let mut rng = Seed::root(7).child("kb").rng();
+    let dim = 204 * 9;
+    let inputs: Vec<Vec<f64>> = (0..65)
+        .map(|_| (0..dim).map(|_| rng.random_range(-1.0..1.0)).collect())
+        .collect();
+    let w0: Vec<f64> = (0..64 * dim).map(|_| rng.random::<f64>()).collect();
+    let mut p = SomParams::minisom(1.0, 0.5, 1000).unwrap();
+    p.distance = Distance::Cosine;
+    p.growth = GrowthKind::author_square();
+    p.max_nodes = 64;
+    let mut g = c.benchmark_group("kb_8x8_cosine");
+    g.sample_size(20).measurement_time(Duration::from_secs(8));
+    for (name, algorithm) in [
+        ("train_1000", Algorithm::Auto),
+        ("train_1000_direct", Algorithm::Direct),
+    ] {
+        let mut q = p;
+        q.algorithm = algorithm;
+        let base = Som::from_weights(8, 8, dim, w0.clone(), q).unwrap();
+        g.bench_function(name, |b| {
+            b.iter_batched(
+                || (base.clone(), Seed::root(1).rng()),
+                |(mut som, mut rng)| {
+                    som.train(black_box(&inputs), &mut rng).unwrap();
+                    som
+                },
+                criterion::BatchSize::LargeInput,
+            )
+        });
+    }
+    g.finish();
+}
+
+fn epoch(c: &mut Criterion) {
+    let mut rng = Seed::root(7).child("epoch").rng();
+    let data: Vec<Vec<f64>> = (0..16_000)
+        .map(|_| (0..300).map(|_| rng.random::<f64>()).collect())
+        .collect();
+    let w0: Vec<f64> = (0..25 * 15 * 300).map(|_| rng.random::<f64>()).collect();
+    let mut p = SomParams::minisom(1.0, 0.5, 1).unwrap();
+    p.schedule = Schedule::Passes;
+    p.sigma_decay = Decay::Constant;
+    p.kappa_decay = Decay::Constant;
+    let base = Som::from_weights(25, 15, 300, w0, p).unwrap();
+    let mut g = c.benchmark_group("epoch_25x15_euclidean");
+    g.sample_size(10).measurement_time(Duration::from_secs(10));
+    for (name, cutoff) in [("one_epoch", 0.0), ("one_epoch_cutoff_1e-12", 1e-12)] {
+        let mut som0 = base.clone();
+        let mut q = p;
+        q.cutoff = cutoff;
+        som0.set_params(q).unwrap();
+        g.bench_function(name, |b| {
+            b.iter_batched(
+                || (som0.clone(), Seed::root(2).rng()),
+                |(mut som, mut rng)| {
+                    som.train(black_box(&data), &mut rng).unwrap();
+                    som
+                },
+                criterion::BatchSize::LargeInput,
+            )
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, kb, epoch);
+criterion_main!(benches);

@@ -1,0 +1,864 @@
+//! The map: nodes on an integer grid, their weight vectors and errors, and
+//! training (Algorithm 6).
+
+use crate::error::{Result, SomError};
+use crate::growth::Growth;
+use crate::params::{Distance, Neighbourhood, Schedule, SomParams, TieBreak};
+use rand::RngExt;
+use rl_core::DimensionError;
+use rl_core::seed::RlRng;
+use rl_core::similarity::cosine_similarity;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+
+/// A grid position `(row, column)`. Rows grow southwards, columns
+/// eastwards.
+pub type Coord = (i32, i32);
+
+/// A self-organising map whose nodes sit at distinct integer grid
+/// positions: a full rectangle for a plain SOM or the thesis's square
+/// growth, any connected shape for GSOM growth.
+///
+/// ```
+/// use som_transfer::{Som, SomParams};
+/// use rl_core::seed::Seed;
+///
+/// let mut rng = Seed::root(1).child("som").rng();
+/// let params = SomParams::author().with_iterations(50)?;
+/// let mut som = Som::random(2, 2, 3, params, &mut rng)?;
+/// let tasks = vec![vec![1.0, 0.0, 0.0], vec![0.0, 1.0, 0.0], vec![0.0, 0.0, 1.0]];
+/// let report = som.train(&tasks, &mut rng)?;
+/// assert!(som.len() >= 4 && som.is_full_square().is_some());
+/// assert_eq!(report.nodes_after, som.len());
+/// // Every task now has a node pointing its way.
+/// for t in &tasks {
+///     let (_, cos) = som.best_match(t)?;
+///     assert!(cos > 0.5);
+/// }
+/// # Ok::<(), som_transfer::SomError>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct Som {
+    dim: usize,
+    coords: Vec<Coord>,
+    weights: Vec<f64>,
+    errors: Vec<f64>,
+    params: SomParams,
+    index: HashMap<Coord, usize>,
+    norms_sq: Vec<f64>,
+    /// Bumped whenever nodes are added (precomputed scores go stale).
+    generation: u64,
+}
+
+impl PartialEq for Som {
+    /// Equal nodes (positions, weights, errors) and parameters; caches are
+    /// not compared.
+    fn eq(&self, other: &Self) -> bool {
+        self.dim == other.dim
+            && self.coords == other.coords
+            && self.weights == other.weights
+            && self.errors == other.errors
+            && self.params == other.params
+    }
+}
+
+/// What a training run did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrainReport {
+    /// Iterations run.
+    pub iterations: usize,
+    /// Single-input steps run.
+    pub steps: usize,
+    /// Growth events.
+    pub growth_events: usize,
+    /// Nodes before training.
+    pub nodes_before: usize,
+    /// Nodes after training.
+    pub nodes_after: usize,
+    /// The total node error `E` at the end.
+    pub total_error: f64,
+}
+
+/// Sum of products with eight independent accumulators (vectorises).
+#[inline]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut acc = [0.0f64; 8];
+    for (x, y) in ca.zip(cb) {
+        for i in 0..8 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
+/// Squared Euclidean distance with eight accumulators.
+#[inline]
+pub(crate) fn dist_sq(a: &[f64], b: &[f64]) -> f64 {
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut acc = [0.0f64; 8];
+    for (x, y) in ca.zip(cb) {
+        for i in 0..8 {
+            let d = x[i] - y[i];
+            acc[i] += d * d;
+        }
+    }
+    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    for (x, y) in ra.iter().zip(rb) {
+        let d = x - y;
+        s += d * d;
+    }
+    s
+}
+
+/// `w += c (x - w)`, returning the new `|w|^2`.
+#[inline]
+fn update_norm(w: &mut [f64], x: &[f64], c: f64) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let split = w.len() - w.len() % 8;
+    let (wh, wt) = w.split_at_mut(split);
+    let (xh, xt) = x.split_at(split);
+    for (wc, xc) in wh.chunks_exact_mut(8).zip(xh.chunks_exact(8)) {
+        for i in 0..8 {
+            let v = wc[i] + c * (xc[i] - wc[i]);
+            wc[i] = v;
+            acc[i] += v * v;
+        }
+    }
+    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    for (wv, xv) in wt.iter_mut().zip(xt) {
+        *wv += c * (xv - *wv);
+        s += *wv * *wv;
+    }
+    s
+}
+
+/// `w += c (x - w)`.
+#[inline]
+fn update(w: &mut [f64], x: &[f64], c: f64) {
+    for (wv, xv) in w.iter_mut().zip(x) {
+        *wv += c * (xv - *wv);
+    }
+}
+
+/// The fast cosine of eq. 5.1 from a dot product and squared norms, with
+/// rl-core's [`cosine_similarity`] as the fallback wherever the fast form
+/// could lose range (so the two agree to rounding everywhere).
+#[inline]
+fn cosine_fast(x: &[f64], w: &[f64], d: f64, nx: f64, nw: f64) -> f64 {
+    if nx == 0.0 || nw == 0.0 {
+        return 0.0;
+    }
+    let c = d / (nx.sqrt() * nw.sqrt());
+    if c.is_finite() && nx.is_normal() && nw.is_normal() && nx < 1e300 && nw < 1e300 {
+        c.clamp(-1.0, 1.0)
+    } else {
+        cosine_similarity(x, w).unwrap_or(0.0)
+    }
+}
+
+pub(crate) fn check_finite(what: &'static str, v: &[f64]) -> Result<()> {
+    match v.iter().find(|x| !x.is_finite()) {
+        Some(&value) => Err(SomError::NonFinite { what, value }),
+        None => Ok(()),
+    }
+}
+
+pub(crate) fn check_inputs<I: AsRef<[f64]>>(inputs: &[I], dim: usize) -> Result<()> {
+    if inputs.is_empty() {
+        return Err(SomError::NoInputs);
+    }
+    for x in inputs {
+        let x = x.as_ref();
+        if x.len() != dim {
+            return Err(DimensionError {
+                what: "input vector length",
+                expected: dim,
+                actual: x.len(),
+            }
+            .into());
+        }
+        check_finite("an input weight", x)?;
+    }
+    Ok(())
+}
+
+/// The best score (largest) and its node; ties to the first, or uniformly
+/// at random (reservoir sampling over the tied nodes).
+fn select(scores: &[f64], tie_break: TieBreak, rng: &mut RlRng) -> (usize, f64) {
+    let mut best = (0, f64::NEG_INFINITY);
+    let mut ties = 0u32;
+    for (j, &s) in scores.iter().enumerate() {
+        if s > best.1 {
+            best = (j, s);
+            ties = 1;
+        } else if s == best.1 && tie_break == TieBreak::Random {
+            ties += 1;
+            if rng.random_range(0..ties) == 0 {
+                best.0 = j;
+            }
+        }
+    }
+    best
+}
+
+/// How the inputs of a run are drawn.
+pub(crate) enum Plan<'a> {
+    Random,
+    Fixed(&'a [usize]),
+}
+
+impl Som {
+    /// A `rows x cols` map with weights uniform in [0, 1) (the author's
+    /// `rand(s_x(1), p.N_SOM)`), nodes in row-major order.
+    pub fn random(
+        rows: usize,
+        cols: usize,
+        dim: usize,
+        params: SomParams,
+        rng: &mut RlRng,
+    ) -> Result<Self> {
+        let n = rows
+            .checked_mul(cols)
+            .and_then(|n| n.checked_mul(dim))
+            .ok_or(SomError::TooManyNodes {
+                requested: usize::MAX,
+                limit: params.max_nodes,
+            })?;
+        let weights: Vec<f64> = (0..n).map(|_| rng.random::<f64>()).collect();
+        Som::from_weights(rows, cols, dim, weights, params)
+    }
+
+    /// A `rows x cols` map with the given weights, node `(r, c)` at
+    /// `weights[(r * cols + c) * dim..][..dim]`.
+    ///
+    /// ```
+    /// use som_transfer::{Som, SomParams};
+    /// let som = Som::from_weights(1, 2, 2, vec![1.0, 0.0, 0.0, 1.0], SomParams::author())?;
+    /// assert_eq!(som.node(1), &[0.0, 1.0]);
+    /// assert_eq!(som.coord(1), (0, 1));
+    /// assert!(Som::from_weights(1, 2, 2, vec![1.0; 3], SomParams::author()).is_err());
+    /// # Ok::<(), som_transfer::SomError>(())
+    /// ```
+    pub fn from_weights(
+        rows: usize,
+        cols: usize,
+        dim: usize,
+        weights: Vec<f64>,
+        params: SomParams,
+    ) -> Result<Self> {
+        rl_core::params::nonzero("rows", rows)?;
+        rl_core::params::nonzero("cols", cols)?;
+        let coords = (0..rows)
+            .flat_map(|r| (0..cols).map(move |c| (r as i32, c as i32)))
+            .collect();
+        Som::from_nodes(dim, coords, weights, params)
+    }
+
+    /// A map of nodes at arbitrary distinct grid positions.
+    pub fn from_nodes(
+        dim: usize,
+        coords: Vec<Coord>,
+        weights: Vec<f64>,
+        params: SomParams,
+    ) -> Result<Self> {
+        let errors = vec![0.0; coords.len()];
+        Som::assemble(dim, coords, weights, errors, params)
+    }
+
+    fn assemble(
+        dim: usize,
+        coords: Vec<Coord>,
+        weights: Vec<f64>,
+        errors: Vec<f64>,
+        params: SomParams,
+    ) -> Result<Self> {
+        params.check()?;
+        rl_core::params::nonzero("weight vector length", dim)?;
+        rl_core::params::nonzero("nodes", coords.len())?;
+        if coords.len() > params.max_nodes {
+            return Err(SomError::TooManyNodes {
+                requested: coords.len(),
+                limit: params.max_nodes,
+            });
+        }
+        let expected = coords
+            .len()
+            .checked_mul(dim)
+            .ok_or_else(|| SomError::InvalidMap("nodes x dimension overflows".into()))?;
+        if weights.len() != expected {
+            return Err(DimensionError {
+                what: "map weights (nodes x dimension)",
+                expected,
+                actual: weights.len(),
+            }
+            .into());
+        }
+        if errors.len() != coords.len() {
+            return Err(SomError::InvalidMap(format!(
+                "{} errors for {} nodes",
+                errors.len(),
+                coords.len()
+            )));
+        }
+        check_finite("a node weight", &weights)?;
+        if let Some(&e) = errors.iter().find(|e| !(e.is_finite() && **e >= 0.0)) {
+            return Err(SomError::InvalidMap(format!("node error {e}")));
+        }
+        let mut index = HashMap::with_capacity(coords.len());
+        for (i, &c) in coords.iter().enumerate() {
+            if index.insert(c, i).is_some() {
+                return Err(SomError::InvalidMap(format!("two nodes at {c:?}")));
+            }
+        }
+        let norms_sq = weights.chunks_exact(dim).map(|w| dot(w, w)).collect();
+        Ok(Som {
+            dim,
+            coords,
+            weights,
+            errors,
+            params,
+            index,
+            norms_sq,
+            generation: 0,
+        })
+    }
+
+    /// Number of nodes `N`.
+    pub fn len(&self) -> usize {
+        self.coords.len()
+    }
+
+    /// Always false: a map has at least one node.
+    pub fn is_empty(&self) -> bool {
+        self.coords.is_empty()
+    }
+
+    /// Length of every weight vector.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// The weight vector of node `i` (panics if `i >= len()`).
+    pub fn node(&self, i: usize) -> &[f64] {
+        &self.weights[i * self.dim..(i + 1) * self.dim]
+    }
+
+    /// All weights, node after node.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+
+    /// The grid position of node `i`.
+    pub fn coord(&self, i: usize) -> Coord {
+        self.coords[i]
+    }
+
+    /// Every node's grid position.
+    pub fn coords(&self) -> &[Coord] {
+        &self.coords
+    }
+
+    /// The node at grid position `c`, if any.
+    pub fn node_at(&self, c: Coord) -> Option<usize> {
+        self.index.get(&c).copied()
+    }
+
+    /// The accumulated errors `e_i` (eq. 5.2) of the last training run.
+    pub fn errors(&self) -> &[f64] {
+        &self.errors
+    }
+
+    /// Mutable errors, for growth rules (GSOM's error distribution).
+    pub fn errors_mut(&mut self) -> &mut [f64] {
+        &mut self.errors
+    }
+
+    /// The total error `E = sum_i e_i`.
+    pub fn total_error(&self) -> f64 {
+        self.errors.iter().sum()
+    }
+
+    /// The map's parameters.
+    pub fn params(&self) -> &SomParams {
+        &self.params
+    }
+
+    /// Replaces the parameters (checked; the nodes are kept).
+    pub fn set_params(&mut self, params: SomParams) -> Result<()> {
+        params.check()?;
+        if self.len() > params.max_nodes {
+            return Err(SomError::TooManyNodes {
+                requested: self.len(),
+                limit: params.max_nodes,
+            });
+        }
+        self.params = params;
+        Ok(())
+    }
+
+    /// Overwrites node `j`'s weights (crate-internal: the caller keeps the
+    /// norm cache current).
+    pub(crate) fn set_node_weights(&mut self, j: usize, w: &[f64]) {
+        let dim = self.dim;
+        self.weights[j * dim..(j + 1) * dim].copy_from_slice(w);
+    }
+
+    /// The side `s` if the nodes are exactly the square `(0..s) x (0..s)`.
+    pub fn is_full_square(&self) -> Option<usize> {
+        let n = self.len();
+        let s = n.isqrt();
+        (s * s == n
+            && self
+                .coords
+                .iter()
+                .all(|&(r, c)| r >= 0 && c >= 0 && (r as usize) < s && (c as usize) < s))
+        .then_some(s)
+    }
+
+    /// `(min row, min col, max row, max col)` over the nodes.
+    pub fn bounds(&self) -> (i32, i32, i32, i32) {
+        self.coords.iter().fold(
+            (i32::MAX, i32::MAX, i32::MIN, i32::MIN),
+            |(a, b, c, d), &(r, k)| (a.min(r), b.min(k), c.max(r), d.max(k)),
+        )
+    }
+
+    /// Adds a node at a free grid position (for growth rules).
+    pub fn push_node(&mut self, at: Coord, weights: &[f64], error: f64) -> Result<usize> {
+        if weights.len() != self.dim {
+            return Err(DimensionError {
+                what: "new node weights",
+                expected: self.dim,
+                actual: weights.len(),
+            }
+            .into());
+        }
+        check_finite("a new node weight", weights)?;
+        if !(error.is_finite() && error >= 0.0) {
+            return Err(SomError::InvalidMap(format!("new node error {error}")));
+        }
+        if self.len() >= self.params.max_nodes {
+            return Err(SomError::TooManyNodes {
+                requested: self.len() + 1,
+                limit: self.params.max_nodes,
+            });
+        }
+        if self.index.contains_key(&at) {
+            return Err(SomError::InvalidMap(format!("position {at:?} is taken")));
+        }
+        let i = self.len();
+        self.generation += 1;
+        self.index.insert(at, i);
+        self.coords.push(at);
+        self.weights.extend_from_slice(weights);
+        self.errors.push(error);
+        self.norms_sq.push(dot(weights, weights));
+        Ok(i)
+    }
+
+    /// Square growth (section 5.3.1): a full `s x s` map gains a column to
+    /// the east and a row to the south (`N' = (sqrt N + 1)^2`). Each new
+    /// node starts at the mean of its old 8-neighbours and with error
+    /// `new_error` (the author's `GSOM_add_new.m`); old nodes keep their
+    /// positions, weights and errors; nodes are renumbered row-major.
+    ///
+    /// ```
+    /// use som_transfer::{Som, SomParams};
+    /// let mut som = Som::from_weights(1, 1, 2, vec![1.0, 2.0], SomParams::author())?;
+    /// som.grow_square(0.0)?;
+    /// assert_eq!(som.len(), 4);
+    /// for i in 0..4 {
+    ///     assert_eq!(som.node(i), &[1.0, 2.0]); // each new node's one old neighbour
+    /// }
+    /// # Ok::<(), som_transfer::SomError>(())
+    /// ```
+    pub fn grow_square(&mut self, new_error: f64) -> Result<()> {
+        let s = self
+            .is_full_square()
+            .ok_or(SomError::NotSquare { nodes: self.len() })?;
+        let t = s + 1;
+        if t * t > self.params.max_nodes {
+            return Err(SomError::TooManyNodes {
+                requested: t * t,
+                limit: self.params.max_nodes,
+            });
+        }
+        if !(new_error.is_finite() && new_error >= 0.0) {
+            return Err(SomError::InvalidMap(format!("new node error {new_error}")));
+        }
+        let dim = self.dim;
+        let mut weights = vec![0.0; t * t * dim];
+        let mut errors = vec![new_error; t * t];
+        for (i, &(r, c)) in self.coords.iter().enumerate() {
+            let j = r as usize * t + c as usize;
+            weights[j * dim..(j + 1) * dim].copy_from_slice(&self.weights[i * dim..(i + 1) * dim]);
+            errors[j] = self.errors[i];
+        }
+        let mut mean = vec![0.0; dim];
+        for r in 0..t {
+            for c in 0..t {
+                if r < s && c < s {
+                    continue;
+                }
+                mean.iter_mut().for_each(|m| *m = 0.0);
+                let mut count = 0usize;
+                for dr in -1i64..=1 {
+                    for dc in -1i64..=1 {
+                        let (nr, nc) = (r as i64 + dr, c as i64 + dc);
+                        if (dr, dc) == (0, 0)
+                            || nr < 0
+                            || nc < 0
+                            || nr >= s as i64
+                            || nc >= s as i64
+                        {
+                            continue;
+                        }
+                        let k = nr as usize * t + nc as usize;
+                        for (m, w) in mean.iter_mut().zip(&weights[k * dim..(k + 1) * dim]) {
+                            *m += w;
+                        }
+                        count += 1;
+                    }
+                }
+                let j = r * t + c;
+                for (w, m) in weights[j * dim..(j + 1) * dim].iter_mut().zip(&mean) {
+                    *w = m / count as f64;
+                }
+            }
+        }
+        let coords: Vec<Coord> = (0..t)
+            .flat_map(|r| (0..t).map(move |c| (r as i32, c as i32)))
+            .collect();
+        self.generation += 1;
+        self.index = coords.iter().enumerate().map(|(i, &c)| (c, i)).collect();
+        self.coords = coords;
+        self.norms_sq = weights.chunks_exact(dim).map(|w| dot(w, w)).collect();
+        self.weights = weights;
+        self.errors = errors;
+        Ok(())
+    }
+
+    /// The node most similar to `x` and its score: the cosine (eq. 5.1)
+    /// for a cosine map, the Euclidean distance for a Euclidean one. Ties
+    /// go to the lowest index.
+    pub fn best_match(&self, x: &[f64]) -> Result<(usize, f64)> {
+        check_inputs(&[x], self.dim)?;
+        let nx = dot(x, x);
+        let (i, s) = self.winner_first(x, nx);
+        Ok(match self.params.distance {
+            Distance::Cosine => (i, s),
+            Distance::Euclidean => (i, (-s).sqrt()),
+        })
+    }
+
+    /// Score of node `j` for `x`: larger is better (cosine, or minus the
+    /// squared distance).
+    #[inline]
+    pub(crate) fn score(&self, x: &[f64], nx: f64, j: usize) -> f64 {
+        let w = self.node(j);
+        match self.params.distance {
+            Distance::Cosine => cosine_fast(x, w, dot(x, w), nx, self.norms_sq[j]),
+            Distance::Euclidean => -dist_sq(x, w),
+        }
+    }
+
+    pub(crate) fn winner_first(&self, x: &[f64], nx: f64) -> (usize, f64) {
+        let mut best = (0, f64::NEG_INFINITY);
+        for j in 0..self.len() {
+            let s = self.score(x, nx, j);
+            if s > best.1 {
+                best = (j, s);
+            }
+        }
+        best
+    }
+
+    /// Trains on `inputs` with the map's own growth rule
+    /// ([`SomParams::growth`]); see [`Som::train_with`].
+    pub fn train<I: AsRef<[f64]>>(&mut self, inputs: &[I], rng: &mut RlRng) -> Result<TrainReport> {
+        let growth = self.params.growth;
+        if self.span_applies(inputs.len()) {
+            check_inputs(inputs, self.dim)?;
+            return self.run_span(inputs, Plan::Random, rng);
+        }
+        self.train_with(inputs, &growth, rng)
+    }
+
+    /// Algorithm 6 with any growth rule: node errors start at 0; each step
+    /// draws an input `x` (uniformly, with replacement), finds the winner,
+    /// adds its error (`1 - cos`, eq. 5.2, or the squared distance), moves
+    /// every node `w_j += kappa h(d_j) (x - w_j)`, and asks `growth` after
+    /// the step and after each iteration whether to grow.
+    pub fn train_with<I: AsRef<[f64]>, G: Growth + ?Sized>(
+        &mut self,
+        inputs: &[I],
+        growth: &G,
+        rng: &mut RlRng,
+    ) -> Result<TrainReport> {
+        self.run(inputs, Plan::Random, growth, rng)
+    }
+
+    /// One step per entry of `order` (input `order[k]` at iteration `k`),
+    /// as MiniSom's `train(data, n, random_order=False)` does with
+    /// `order[k] = k % len`. Growth follows the map's rule; a random
+    /// tie-break draws from `rng`.
+    pub fn train_in_order<I: AsRef<[f64]>>(
+        &mut self,
+        inputs: &[I],
+        order: &[usize],
+        rng: &mut RlRng,
+    ) -> Result<TrainReport> {
+        if let Some(&index) = order.iter().find(|&&i| i >= inputs.len()) {
+            return Err(SomError::BadIndex {
+                index,
+                len: inputs.len(),
+            });
+        }
+        rl_core::params::nonzero("order length", order.len())?;
+        let growth = self.params.growth;
+        if self.span_applies(inputs.len()) {
+            check_inputs(inputs, self.dim)?;
+            return self.run_span(inputs, Plan::Fixed(order), rng);
+        }
+        self.run(inputs, Plan::Fixed(order), &growth, rng)
+    }
+
+    fn run<I: AsRef<[f64]>, G: Growth + ?Sized>(
+        &mut self,
+        inputs: &[I],
+        plan: Plan<'_>,
+        growth: &G,
+        rng: &mut RlRng,
+    ) -> Result<TrainReport> {
+        check_inputs(inputs, self.dim)?;
+        let input_norms: Vec<f64> = inputs.iter().map(|x| dot(x.as_ref(), x.as_ref())).collect();
+        let nodes_before = self.len();
+        self.errors.iter_mut().for_each(|e| *e = 0.0);
+        let p = self.params;
+        let m = inputs.len();
+        let (iterations, per_iteration) = match (&plan, p.schedule) {
+            (Plan::Fixed(order), _) => (order.len(), 1),
+            (Plan::Random, Schedule::Passes) => (p.iterations, m),
+            (Plan::Random, Schedule::Samples) => (p.iterations, 1),
+        };
+        let mut growth_events = 0;
+        let mut steps = 0;
+        let (mut table, mut coefs) = (Vec::new(), Vec::new());
+        // Scores of every node for the next input, computed while the
+        // current step updates the nodes (one pass over the weights per
+        // step); valid for `(input, generation)`.
+        let mut scores: Vec<f64> = Vec::new();
+        let mut scored: Option<(usize, u64)> = None;
+        let total = iterations * per_iteration;
+        let draw = |k: usize, rng: &mut RlRng| match plan {
+            Plan::Fixed(order) => order[k],
+            Plan::Random => rng.random_range(0..m),
+        };
+        let mut next = None;
+        for t in 0..iterations {
+            let sigma = p.sigma_decay.at(p.sigma0, t, iterations);
+            let kappa = p.kappa_decay.at(p.kappa0, t, iterations);
+            let e_before = self.total_error();
+            for _ in 0..per_iteration {
+                let i = match next.take() {
+                    Some(i) => i,
+                    None => draw(steps, rng),
+                };
+                let x = inputs[i].as_ref();
+                if scored != Some((i, self.generation)) {
+                    scores.clear();
+                    scores.extend((0..self.len()).map(|j| self.score(x, input_norms[i], j)));
+                }
+                let (win, score) = select(&scores, p.tie_break, rng);
+                let err = match p.distance {
+                    Distance::Cosine => 1.0 - score,
+                    Distance::Euclidean => -score,
+                };
+                self.errors[win] += err;
+                self.coefficients(win, sigma, kappa, &mut table, &mut coefs);
+                steps += 1;
+                if steps < total {
+                    let k = draw(steps, rng);
+                    next = Some(k);
+                    self.update_and_score(
+                        x,
+                        &coefs,
+                        inputs[k].as_ref(),
+                        input_norms[k],
+                        &mut scores,
+                    );
+                    scored = Some((k, self.generation));
+                } else {
+                    self.update_only(x, &coefs);
+                }
+                if growth.after_step(self, win)? {
+                    growth_events += 1;
+                }
+            }
+            if growth.after_iteration(self, e_before)? {
+                growth_events += 1;
+            }
+        }
+        if p.distance == Distance::Euclidean {
+            self.refresh_norms();
+        }
+        Ok(TrainReport {
+            iterations,
+            steps,
+            growth_events,
+            nodes_before,
+            nodes_after: self.len(),
+            total_error: self.total_error(),
+        })
+    }
+
+    /// Moves every node with a non-zero coefficient towards `x`.
+    fn update_only(&mut self, x: &[f64], coefs: &[f64]) {
+        let dim = self.dim;
+        let cosine = self.params.distance == Distance::Cosine;
+        for (j, &coef) in coefs.iter().enumerate() {
+            if coef == 0.0 {
+                continue;
+            }
+            let w = &mut self.weights[j * dim..(j + 1) * dim];
+            if cosine {
+                self.norms_sq[j] = update_norm(w, x, coef);
+            } else {
+                update(w, x, coef);
+            }
+        }
+    }
+
+    /// [`Som::update_only`], scoring every updated node for the next input
+    /// `y` in the same pass.
+    fn update_and_score(
+        &mut self,
+        x: &[f64],
+        coefs: &[f64],
+        y: &[f64],
+        ny: f64,
+        scores: &mut Vec<f64>,
+    ) {
+        let dim = self.dim;
+        scores.resize(self.len(), 0.0);
+        let cosine = self.params.distance == Distance::Cosine;
+        for (j, &coef) in coefs.iter().enumerate() {
+            if coef == 0.0 {
+                scores[j] = self.score(y, ny, j);
+                continue;
+            }
+            let w = &mut self.weights[j * dim..(j + 1) * dim];
+            // Two passes over one node's weights while they are in L1.
+            if cosine {
+                let nw = update_norm(w, x, coef);
+                self.norms_sq[j] = nw;
+                scores[j] = cosine_fast(y, w, dot(y, w), ny, nw);
+            } else {
+                update(w, x, coef);
+                scores[j] = -dist_sq(y, w);
+            }
+        }
+    }
+
+    /// The step size `kappa h(d(winner, j))` of every node `j` (0 for nodes
+    /// not updated: below the cutoff, or underflowed).
+    pub(crate) fn coefficients(
+        &self,
+        win: usize,
+        sigma: f64,
+        kappa: f64,
+        table: &mut Vec<f64>,
+        out: &mut Vec<f64>,
+    ) {
+        let p = &self.params;
+        let (wr, wc) = self.coords[win];
+        let d2s = 2.0 * sigma * sigma;
+        if p.neighbourhood == Neighbourhood::GaussianSquared {
+            let (r0, c0, r1, c1) = self.bounds();
+            let extent = (r1 - r0).max(c1 - c0) as usize + 1;
+            table.clear();
+            table.extend((0..extent).map(|k| (-((k * k) as f64) / d2s).exp()));
+        }
+        out.clear();
+        out.extend(self.coords.iter().map(|&(r, c)| {
+            let (dr, dc) = (
+                (r - wr).unsigned_abs() as usize,
+                (c - wc).unsigned_abs() as usize,
+            );
+            let h = match p.neighbourhood {
+                Neighbourhood::GaussianSquared => table[dr] * table[dc],
+                Neighbourhood::GaussianLinear => {
+                    (-(((dr * dr + dc * dc) as f64).sqrt()) / d2s).exp()
+                }
+            };
+            if h < p.cutoff { 0.0 } else { h * kappa }
+        }));
+    }
+
+    /// Recomputes the norm cache (Euclidean steps leave it stale).
+    pub(crate) fn refresh_norms(&mut self) {
+        self.norms_sq = self
+            .weights
+            .chunks_exact(self.dim)
+            .map(|w| dot(w, w))
+            .collect();
+    }
+}
+
+/// The serialised form of a [`Som`]; loading re-checks every invariant.
+#[derive(Serialize, Deserialize)]
+struct SomData {
+    dim: usize,
+    coords: Vec<Coord>,
+    weights: Vec<f64>,
+    errors: Vec<f64>,
+    params: SomParams,
+}
+
+impl Serialize for Som {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        SomData {
+            dim: self.dim,
+            coords: self.coords.clone(),
+            weights: self.weights.clone(),
+            errors: self.errors.clone(),
+            params: self.params,
+        }
+        .serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Som {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        use serde::de::Error;
+        let data = SomData::deserialize(d)?;
+        // The coordinate index and the norm cache are built from the file's
+        // nodes but are not stored in it: claim them first.
+        let n = data.coords.len() as u64;
+        rl_core::persist::claim_allocation(
+            "a map's coordinate index and norm cache",
+            n.saturating_mul(40),
+        )
+        .map_err(D::Error::custom)?;
+        Som::assemble(
+            data.dim,
+            data.coords,
+            data.weights,
+            data.errors,
+            data.params,
+        )
+        .map_err(D::Error::custom)
+    }
+}
+
+impl rl_core::persist::Persist for Som {
+    const KIND: &'static str = "som-transfer/Som";
+    const SCHEMA: u16 = 1;
+}
