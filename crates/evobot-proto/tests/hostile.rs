@@ -10,105 +10,14 @@ use std::time::Duration;
 use evobot_proto::control::{Request, Response};
 use evobot_proto::fleet::Protocol;
 use evobot_proto::message::Command;
-use evobot_proto::robot::{RobotReport, VirtualRobotConfig, run_tcp_robot};
-use evobot_proto::server::{Server, ServerConfig, ServerError, ServerHandle};
+use evobot_proto::server::{Server, ServerConfig, ServerError};
 use evobot_proto::session::SessionConfig;
 use evobot_proto::v2;
 use tokio::io::{AsyncBufReadExt, AsyncReadExt, AsyncWriteExt, BufReader};
 use tokio::net::TcpStream;
-use tokio::sync::watch;
-use tokio::task::JoinHandle;
 
-/// Generous bound for anything that should take well under a second; it
-/// only matters when the behaviour is broken (then the test fails instead
-/// of hanging).
-const LONG: Duration = Duration::from_secs(10);
-
-fn loopback() -> SocketAddr {
-    SocketAddr::from(([127, 0, 0, 1], 0))
-}
-
-fn config() -> ServerConfig {
-    ServerConfig {
-        robots_tcp: Some(loopback()),
-        control_tcp: Some(loopback()),
-        ..ServerConfig::default()
-    }
-}
-
-fn robot(id: u16) -> VirtualRobotConfig {
-    VirtualRobotConfig {
-        robot_id: id,
-        name: format!("bot{id}"),
-        protocol: Protocol::V2,
-        seed: u64::from(id),
-        ..VirtualRobotConfig::default()
-    }
-}
-
-struct Running {
-    stop: watch::Sender<bool>,
-    task: JoinHandle<Result<RobotReport, evobot_proto::robot::RobotError>>,
-}
-
-fn spawn_tcp(addr: SocketAddr, cfg: VirtualRobotConfig) -> Running {
-    let (stop, rx) = watch::channel(false);
-    Running {
-        stop,
-        task: tokio::spawn(run_tcp_robot(addr, cfg, rx)),
-    }
-}
-
-impl Running {
-    async fn kill(self) {
-        let _ = self.stop.send(true);
-        let _ = tokio::time::timeout(LONG, self.task).await;
-    }
-}
-
-/// Wait until `cond` holds, polling; fail after `LONG`.
-async fn wait_for(h: &ServerHandle, what: &str, cond: impl Fn(&ServerHandle) -> bool) {
-    let deadline = tokio::time::Instant::now() + LONG;
-    while !cond(h) {
-        assert!(
-            tokio::time::Instant::now() < deadline,
-            "timed out waiting for {what}: {:#?}",
-            h.status()
-        );
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-}
-
-fn line_of(req: &Request, token: Option<&str>) -> String {
-    let mut v = serde_json::to_value(req).unwrap();
-    if let Some(t) = token {
-        v["token"] = serde_json::Value::from(t);
-    }
-    let mut line = v.to_string();
-    line.push('\n');
-    line
-}
-
-/// One request on a new control connection; `None` if the server closed it
-/// without an answer.
-async fn control_with(addr: SocketAddr, req: &Request, token: Option<&str>) -> Option<Response> {
-    tokio::time::timeout(LONG, async {
-        let mut s = TcpStream::connect(addr).await.ok()?;
-        s.write_all(line_of(req, token).as_bytes()).await.ok()?;
-        let mut r = BufReader::new(s);
-        let mut back = String::new();
-        r.read_line(&mut back).await.ok()?;
-        serde_json::from_str(&back).ok()
-    })
-    .await
-    .expect("control request timed out")
-}
-
-async fn control(addr: SocketAddr, req: &Request) -> Response {
-    control_with(addr, req, None)
-        .await
-        .expect("control connection closed without an answer")
-}
+mod common;
+use common::{LONG, config, control, control_with, line_of, robot, spawn_tcp, wait_for};
 
 fn hello(id: u16, seq: u32) -> Vec<u8> {
     v2::Frame {
@@ -263,8 +172,8 @@ async fn legacy_ids_never_wrap_into_live_v2_ids_and_run_out_cleanly() {
     let addr = server.robots_addr().unwrap();
     // A v2 robot with id 0, the id a wrapping counter gives the third
     // silent link (robot 0's own link reserves 0xFFFD).
-    let bot0 = spawn_tcp(addr, robot(0));
-    wait_for(&h, "robot 0 streaming", |h| {
+    let bot0 = spawn_tcp(addr, robot(0, Protocol::V2));
+    wait_for(&h, LONG.as_secs_f64(), "robot 0 streaming", |h| {
         h.fleet()
             .robot(0)
             .is_some_and(|r| r.connected && r.counters.sensor_packets >= 3)
@@ -276,7 +185,7 @@ async fn legacy_ids_never_wrap_into_live_v2_ids_and_run_out_cleanly() {
     for _ in 0..3 {
         silent.push(TcpStream::connect(addr).await.unwrap());
     }
-    wait_for(&h, "two legacy robots", |h| {
+    wait_for(&h, LONG.as_secs_f64(), "two legacy robots", |h| {
         let f = h.fleet();
         [0xFFFE, 0xFFFF]
             .iter()
@@ -298,7 +207,7 @@ async fn legacy_ids_never_wrap_into_live_v2_ids_and_run_out_cleanly() {
     // Robot 0 still gets its own commands.
     let acked = r0.counters.commands_acked;
     h.send(0, Command::ReadIr).unwrap();
-    wait_for(&h, "robot 0's ack", |h| {
+    wait_for(&h, LONG.as_secs_f64(), "robot 0's ack", |h| {
         h.fleet().robot(0).unwrap().counters.commands_acked == acked + 1
     })
     .await;
@@ -306,14 +215,14 @@ async fn legacy_ids_never_wrap_into_live_v2_ids_and_run_out_cleanly() {
     // An id is not reused while its robot is known: after robot 0xFFFE
     // leaves, its record keeps the id taken.
     drop(silent.remove(0));
-    wait_for(&h, "robot 0xFFFE gone", |h| {
+    wait_for(&h, LONG.as_secs_f64(), "robot 0xFFFE gone", |h| {
         !h.fleet().robot(0xFFFE).unwrap().connected
     })
     .await;
     let mut late = TcpStream::connect(addr).await.unwrap();
     assert!(closed_by_server(&mut late).await);
     assert_eq!(h.server_counters().legacy_ids_exhausted, 2);
-    bot0.kill().await;
+    bot0.stop().await;
     tokio::time::timeout(LONG, server.shutdown()).await.unwrap();
 }
 
@@ -341,7 +250,10 @@ async fn a_robot_that_stops_reading_gets_commands_refused_and_its_link_ends() {
     socket.set_recv_buffer_size(4096).unwrap();
     let mut stuck = socket.connect(server.robots_addr().unwrap()).await.unwrap();
     stuck.write_all(&hello(5, 0)).await.unwrap();
-    wait_for(&h, "robot 5 identified", |h| h.connected() == [5]).await;
+    wait_for(&h, LONG.as_secs_f64(), "robot 5 identified", |h| {
+        h.connected() == [5]
+    })
+    .await;
 
     // A flood of commands through the control port, pipelined.
     const N: usize = 3000;
@@ -391,7 +303,7 @@ async fn a_robot_that_stops_reading_gets_commands_refused_and_its_link_ends() {
     assert_eq!(counters.commands_queue_full, refused);
     // The link's timers still run: the silent robot's link times out after
     // 2 s (generous bound: 10 s), and it is shown disconnected.
-    wait_for(&h, "the stuck link to end", |h| {
+    wait_for(&h, LONG.as_secs_f64(), "the stuck link to end", |h| {
         h.connected().is_empty() && !h.fleet().robot(5).unwrap().connected
     })
     .await;
@@ -414,8 +326,8 @@ async fn a_second_hello_with_a_live_robots_id_is_refused_and_the_robot_stays_rea
     let server = Server::start(config()).await.unwrap();
     let h = server.handle();
     let addr = server.robots_addr().unwrap();
-    let bot = spawn_tcp(addr, robot(7));
-    wait_for(&h, "robot 7 streaming", |h| {
+    let bot = spawn_tcp(addr, robot(7, Protocol::V2));
+    wait_for(&h, LONG.as_secs_f64(), "robot 7 streaming", |h| {
         h.fleet()
             .robot(7)
             .is_some_and(|r| r.connected && r.counters.sensor_packets >= 3)
@@ -445,11 +357,11 @@ async fn a_second_hello_with_a_live_robots_id_is_refused_and_the_robot_stays_rea
     assert_eq!(r.counters.connections, 1);
     assert_eq!(r.counters.id_conflicts, 1);
     h.send(7, Command::ReadIr).unwrap();
-    wait_for(&h, "robot 7's ack", |h| {
+    wait_for(&h, LONG.as_secs_f64(), "robot 7's ack", |h| {
         h.fleet().robot(7).unwrap().counters.commands_acked == r.counters.commands_acked + 1
     })
     .await;
-    bot.kill().await;
+    bot.stop().await;
     tokio::time::timeout(LONG, server.shutdown()).await.unwrap();
 }
 
@@ -471,7 +383,7 @@ async fn connection_caps_refuse_and_count_and_the_control_port_still_answers() {
     for _ in 0..5 {
         robots.push(TcpStream::connect(addr).await.unwrap());
     }
-    wait_for(&h, "three refused robot links", |h| {
+    wait_for(&h, LONG.as_secs_f64(), "three refused robot links", |h| {
         h.server_counters().robot_links_refused == 3
     })
     .await;
@@ -482,7 +394,7 @@ async fn connection_caps_refuse_and_count_and_the_control_port_still_answers() {
     // Two idle controllers fill the control port; a third is closed.
     let idle_a = TcpStream::connect(control_addr).await.unwrap();
     let idle_b = TcpStream::connect(control_addr).await.unwrap();
-    wait_for(&h, "a refused controller", |h| {
+    wait_for(&h, LONG.as_secs_f64(), "a refused controller", |h| {
         // Keep knocking until one is refused (the idle two are accepted in
         // order before it).
         let _ = std::net::TcpStream::connect(control_addr);
@@ -667,7 +579,7 @@ async fn silent_links_are_closed_after_the_idle_timeout_and_leave_no_record() {
         assert!(closed_by_server(s).await, "a silent link stayed open");
     }
     assert!(closed_by_server(&mut noisy).await);
-    wait_for(&h, "21 idle links closed", |h| {
+    wait_for(&h, LONG.as_secs_f64(), "21 idle links closed", |h| {
         h.server_counters().idle_links_closed == 21
     })
     .await;
@@ -691,9 +603,12 @@ async fn departed_records_are_bounded_and_the_status_rows_come_in_pages() {
     for id in 1..=6u16 {
         let mut s = TcpStream::connect(addr).await.unwrap();
         s.write_all(&hello(id, 0)).await.unwrap();
-        wait_for(&h, "identified", |h| h.connected() == [id]).await;
+        wait_for(&h, LONG.as_secs_f64(), "identified", |h| {
+            h.connected() == [id]
+        })
+        .await;
         drop(s);
-        wait_for(&h, "gone", |h| h.connected().is_empty()).await;
+        wait_for(&h, LONG.as_secs_f64(), "gone", |h| h.connected().is_empty()).await;
     }
     let status = h.status();
     assert_eq!(status.robots_total, 3);

@@ -2,80 +2,16 @@
 //! robots, a pseudo-terminal pair (a real tty) for a serial robot, a robot
 //! killed and restarted mid-run, commands and the control port.
 
-use std::net::SocketAddr;
-use std::time::Duration;
-
 use evobot_proto::control::{Request, Response};
 use evobot_proto::fleet::Protocol;
 use evobot_proto::link::{SerialLink, pty_pair};
 use evobot_proto::message::Command;
-use evobot_proto::robot::{RobotReport, VirtualRobotConfig, run_robot, run_tcp_robot};
-use evobot_proto::server::{SerialSpec, Server, ServerConfig, ServerHandle};
-use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
+use evobot_proto::robot::run_robot;
+use evobot_proto::server::{SerialSpec, Server, ServerConfig};
 use tokio::sync::watch;
-use tokio::task::JoinHandle;
 
-fn config() -> ServerConfig {
-    ServerConfig {
-        robots_tcp: Some(SocketAddr::from(([127, 0, 0, 1], 0))),
-        control_tcp: Some(SocketAddr::from(([127, 0, 0, 1], 0))),
-        ..ServerConfig::default()
-    }
-}
-
-fn robot(id: u16, protocol: Protocol) -> VirtualRobotConfig {
-    VirtualRobotConfig {
-        robot_id: id,
-        name: format!("bot{id}"),
-        protocol,
-        seed: u64::from(id),
-        ..VirtualRobotConfig::default()
-    }
-}
-
-struct Running {
-    stop: watch::Sender<bool>,
-    task: JoinHandle<Result<RobotReport, evobot_proto::robot::RobotError>>,
-}
-
-fn spawn_tcp(addr: SocketAddr, cfg: VirtualRobotConfig) -> Running {
-    let (stop, rx) = watch::channel(false);
-    Running {
-        stop,
-        task: tokio::spawn(run_tcp_robot(addr, cfg, rx)),
-    }
-}
-
-impl Running {
-    async fn kill(self) -> RobotReport {
-        self.stop.send(true).unwrap();
-        self.task.await.unwrap().unwrap()
-    }
-}
-
-/// Wait until `cond` holds, polling; fail after `secs`.
-async fn wait_for(h: &ServerHandle, secs: f64, what: &str, cond: impl Fn(&ServerHandle) -> bool) {
-    let deadline = tokio::time::Instant::now() + Duration::from_secs_f64(secs);
-    while !cond(h) {
-        assert!(
-            tokio::time::Instant::now() < deadline,
-            "timed out waiting for {what}: {:#?}",
-            h.status()
-        );
-        tokio::time::sleep(Duration::from_millis(20)).await;
-    }
-}
-
-async fn control(addr: SocketAddr, req: &Request) -> Response {
-    let mut s = tokio::net::TcpStream::connect(addr).await.unwrap();
-    let mut line = serde_json::to_string(req).unwrap();
-    line.push('\n');
-    s.write_all(line.as_bytes()).await.unwrap();
-    let mut r = BufReader::new(s);
-    let mut back = String::new();
-    r.read_line(&mut back).await.unwrap();
-    serde_json::from_str(&back).unwrap()
-}
+mod common;
+use common::{config, control, robot, spawn_tcp, wait_for};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn v2_and_legacy_robots_over_tcp_stream_answer_and_reconnect() {
@@ -194,11 +130,7 @@ async fn v2_and_legacy_robots_over_tcp_stream_answer_and_reconnect() {
     // A clean shutdown closes every link: the robots see the peer go.
     server.shutdown().await;
     for r in [v2a, v2b, legacy] {
-        let rep = tokio::time::timeout(Duration::from_secs(5), r.task)
-            .await
-            .unwrap()
-            .unwrap()
-            .unwrap();
+        let rep = r.ended().await;
         assert!(rep.closed_by_peer);
     }
 }
