@@ -10,10 +10,14 @@
 //! by the client's timeout; a tick that overruns its period is counted,
 //! and the next one starts at once (ticks are not made up).
 //!
-//! One control connection makes one request per robot per tick: about
-//! 2 x robots round trips on loopback per period, comfortable for tens of
-//! robots at 70 ms. A fleet of hundreds wants a batched `latest` request
-//! in the control protocol (not there yet).
+//! One control connection makes two batched requests per tick whatever
+//! the fleet's size (`latest_many`, then `send_many` for the commands the
+//! controller returned; each split by the client into batches of
+//! `evobot_proto::control::MAX_BATCH` robots), so a tick costs two loopback
+//! round trips for up to 256 robots instead of two per robot. A command
+//! the server refuses (no link, a full queue) is counted in
+//! [`ServerRun::refused_commands`], not an error: one robot's trouble does
+//! not stop the others.
 
 use std::collections::BTreeSet;
 use std::net::SocketAddr;
@@ -45,6 +49,9 @@ pub struct ServerRun {
     pub overruns: u64,
     /// Commands queued by the server.
     pub commands: u64,
+    /// Commands the server refused (the robot had no link or a full
+    /// queue); the robot keeps its previous command until the next tick.
+    pub refused_commands: u64,
     /// Robot-ticks without any packet yet.
     pub missing_readings: u64,
     /// Robot-ticks whose packet was the same as at the previous tick.
@@ -140,31 +147,38 @@ impl ServerBackend {
         let mut latest: Vec<Option<Reading>> = vec![None; n];
         let mut counts: Vec<Option<u64>> = vec![None; n];
         let mut out: Vec<Option<WheelCommand>> = vec![None; n];
+        let mut commands: Vec<(RobotId, Command)> = Vec::with_capacity(n);
         let mut run = ServerRun::default();
         let start = Instant::now();
         let result = async {
             while start.elapsed() < duration {
                 tick.tick().await;
                 let t0 = Instant::now();
-                for (i, &id) in self.robots.iter().enumerate() {
-                    match self.client.latest(id).await? {
-                        (Some(l), _) => {
+                let rows = self.client.latest_many(&self.robots).await?;
+                for (i, row) in rows.into_iter().enumerate() {
+                    match row.latest {
+                        Some(l) => {
                             if counts[i] == Some(l.count) {
                                 run.stale_readings += 1;
                             }
                             counts[i] = Some(l.count);
                             latest[i] = Some(reading(&l));
                         }
-                        (None, _) => run.missing_readings += 1,
+                        None => run.missing_readings += 1,
                     }
                 }
                 let now_ms = start.elapsed().as_millis() as u64;
                 controller.step(now_ms, &latest, &mut out);
-                for (i, o) in out.iter_mut().enumerate() {
-                    if let Some(c) = o.take() {
-                        self.client.send(self.robots[i], wheel(c)).await?;
-                        run.commands += 1;
-                    }
+                commands.clear();
+                commands.extend(
+                    out.iter_mut()
+                        .zip(&self.robots)
+                        .filter_map(|(o, &id)| o.take().map(|c| (id, wheel(c)))),
+                );
+                if !commands.is_empty() {
+                    let refused = self.client.send_many(&commands).await?.len();
+                    run.refused_commands += refused as u64;
+                    run.commands += (commands.len() - refused) as u64;
                 }
                 run.ticks += 1;
                 if t0.elapsed() > Duration::from_millis(period) {
@@ -177,9 +191,12 @@ impl ServerBackend {
         .await;
         // Stop the robots whatever happened (best effort: the link may be
         // what failed).
-        for &id in &self.robots {
-            let _ = self.client.send(id, wheel(WheelCommand::STOP)).await;
-        }
+        let stops: Vec<(RobotId, Command)> = self
+            .robots
+            .iter()
+            .map(|&id| (id, wheel(WheelCommand::STOP)))
+            .collect();
+        let _ = self.client.send_many(&stops).await;
         result?;
         run.elapsed_ms = start.elapsed().as_millis() as u64;
         Ok(run)

@@ -53,8 +53,60 @@ pub enum Request {
         #[serde(default = "default_page")]
         limit: usize,
     },
+    /// The latest sensor packet of each of several robots, in one round
+    /// trip (at most [`MAX_BATCH`] robots; a longer list is refused).
+    LatestMany {
+        /// The robots, answered in this order.
+        robots: Vec<RobotId>,
+    },
+    /// Queue one command per robot, in one round trip (at most
+    /// [`MAX_BATCH`] commands; a longer list is refused whole). Each command
+    /// is queued or refused on its own, as [`Request::Send`] would be.
+    SendMany {
+        /// The commands, queued in this order.
+        commands: Vec<Addressed>,
+    },
     /// Stop the server cleanly.
     Shutdown,
+}
+
+/// Most robots in one [`Request::LatestMany`] or commands in one
+/// [`Request::SendMany`]. With the server's 64 KiB request-line limit this
+/// leaves room for about 250 bytes of JSON per command; the client
+/// ([`crate::control_client::ControlClient`]) splits longer lists into
+/// batches of this size.
+pub const MAX_BATCH: usize = 256;
+
+/// One command of a [`Request::SendMany`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Addressed {
+    /// The robot.
+    pub robot: RobotId,
+    /// The command.
+    pub command: Command,
+}
+
+/// One robot's row of a [`Response::LatestMany`]: the same fields as
+/// [`Response::Latest`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LatestRow {
+    /// The robot asked about.
+    pub robot: RobotId,
+    /// Its latest packet; null before the first (or for a robot the server
+    /// has never seen).
+    pub latest: Option<Latest>,
+    /// Its latest answer other than a sensor packet.
+    #[serde(default)]
+    pub last_reply: Option<Reply>,
+}
+
+/// A command of a [`Request::SendMany`] that was not queued.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Refusal {
+    /// The robot.
+    pub robot: RobotId,
+    /// Why (no link, queue full).
+    pub message: String,
 }
 
 /// Most robot rows in one `status` or `robots` response: a larger fleet is
@@ -100,6 +152,19 @@ pub enum Response {
         robots: Vec<RobotStatus>,
         /// The `after` of the next page, or null after the last.
         next: Option<RobotId>,
+    },
+    /// Answer to [`Request::LatestMany`]: one row per robot asked, in the
+    /// order asked.
+    LatestMany {
+        /// The rows.
+        rows: Vec<LatestRow>,
+    },
+    /// Answer to [`Request::SendMany`].
+    SentMany {
+        /// Commands queued.
+        queued: usize,
+        /// Commands not queued, with the reason, in request order.
+        refused: Vec<Refusal>,
     },
     /// Answer to [`Request::Shutdown`].
     ShuttingDown,

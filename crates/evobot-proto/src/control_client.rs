@@ -31,7 +31,10 @@ use tokio::net::TcpStream;
 use tokio::net::tcp::{OwnedReadHalf, OwnedWriteHalf};
 use tokio::time::{Instant, timeout};
 
-use crate::control::{FleetStatus, MAX_STATUS_ROWS, Request, Response, RobotStatus};
+use crate::control::{
+    Addressed, FleetStatus, LatestRow, MAX_BATCH, MAX_STATUS_ROWS, Refusal, Request, Response,
+    RobotStatus,
+};
 use crate::fleet::{Latest, RobotId};
 use crate::message::{Command, Reply};
 
@@ -133,6 +136,8 @@ fn op_of(req: &Request) -> &'static str {
         Request::Latest { .. } => "latest",
         Request::Send { .. } => "send",
         Request::Robots { .. } => "robots",
+        Request::LatestMany { .. } => "latest_many",
+        Request::SendMany { .. } => "send_many",
         Request::Shutdown => "shutdown",
     }
 }
@@ -271,6 +276,58 @@ impl ControlClient {
             } => Ok((latest, last_reply)),
             other => Err(unexpected("latest", other)),
         }
+    }
+
+    /// The latest packet of each robot in `robots`, in that order, in one
+    /// round trip per [`MAX_BATCH`] robots (a controller of a large fleet
+    /// reads every robot once per tick this way, not one request each).
+    ///
+    /// An answer whose rows do not match the robots asked is a protocol
+    /// error ([`ClientError::Unexpected`]).
+    pub async fn latest_many(&mut self, robots: &[RobotId]) -> Result<Vec<LatestRow>, ClientError> {
+        let mut out = Vec::with_capacity(robots.len());
+        for chunk in robots.chunks(MAX_BATCH) {
+            let req = Request::LatestMany {
+                robots: chunk.to_vec(),
+            };
+            match self.ask(&req).await? {
+                Response::LatestMany { rows }
+                    if rows.len() == chunk.len()
+                        && rows.iter().zip(chunk).all(|(r, id)| r.robot == *id) =>
+                {
+                    out.extend(rows)
+                }
+                other => return Err(unexpected("latest_many", other)),
+            }
+        }
+        Ok(out)
+    }
+
+    /// Queues each command for its robot, in one round trip per
+    /// [`MAX_BATCH`] commands; the commands that were not queued (no link,
+    /// a full queue), with the server's reason. Unlike [`Self::send`] a
+    /// refusal is not an error: one robot's full queue must not stop the
+    /// others' commands, and the caller counts what was refused.
+    pub async fn send_many(
+        &mut self,
+        commands: &[(RobotId, Command)],
+    ) -> Result<Vec<Refusal>, ClientError> {
+        let mut refused = Vec::new();
+        for chunk in commands.chunks(MAX_BATCH) {
+            let req = Request::SendMany {
+                commands: chunk
+                    .iter()
+                    .map(|&(robot, command)| Addressed { robot, command })
+                    .collect(),
+            };
+            match self.ask(&req).await? {
+                Response::SentMany { queued, refused: r } if queued + r.len() == chunk.len() => {
+                    refused.extend(r)
+                }
+                other => return Err(unexpected("send_many", other)),
+            }
+        }
+        Ok(refused)
     }
 
     /// Queues `command` for `robot`; an error unless it was queued.

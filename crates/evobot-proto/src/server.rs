@@ -24,7 +24,9 @@ use tokio::net::{TcpListener, TcpSocket, TcpStream};
 use tokio::sync::{Notify, watch};
 use tokio::task::JoinSet;
 
-use crate::control::{FleetStatus, Request, Response, ServerCounters};
+use crate::control::{
+    Addressed, FleetStatus, LatestRow, MAX_BATCH, Refusal, Request, Response, ServerCounters,
+};
 use crate::fleet::{Fleet, FleetEvent, Latest, LegacyIds, RobotId};
 use crate::link::{ByteStream, open_serial};
 use crate::message::Command;
@@ -409,6 +411,49 @@ impl ServerHandle {
                     robot,
                     latest: r.and_then(|r| r.latest),
                     last_reply: r.and_then(|r| r.last_reply.clone()),
+                }
+            }
+            Request::LatestMany { robots } if robots.len() > MAX_BATCH => Response::Error {
+                message: format!(
+                    "latest_many for {} robots, at most {MAX_BATCH}",
+                    robots.len()
+                ),
+            },
+            Request::LatestMany { robots } => {
+                let fleet = self.shared.fleet();
+                let rows = robots
+                    .into_iter()
+                    .map(|robot| {
+                        let r = fleet.robot(robot);
+                        LatestRow {
+                            robot,
+                            latest: r.and_then(|r| r.latest),
+                            last_reply: r.and_then(|r| r.last_reply.clone()),
+                        }
+                    })
+                    .collect();
+                Response::LatestMany { rows }
+            }
+            Request::SendMany { commands } if commands.len() > MAX_BATCH => Response::Error {
+                message: format!(
+                    "send_many with {} commands, at most {MAX_BATCH}",
+                    commands.len()
+                ),
+            },
+            Request::SendMany { commands } => {
+                let mut refused = Vec::new();
+                let total = commands.len();
+                for Addressed { robot, command } in commands {
+                    if let Err(e) = self.send(robot, command) {
+                        refused.push(Refusal {
+                            robot,
+                            message: e.to_string(),
+                        });
+                    }
+                }
+                Response::SentMany {
+                    queued: total - refused.len(),
+                    refused,
                 }
             }
             Request::Send {
