@@ -1,8 +1,9 @@
 //! The cell cache: one JSON file per finished cell, written atomically.
 //!
 //! A file is reused only if it parses, has this build's format version and
-//! records the same target, mode, cell id, seed and configuration as the
-//! cell being planned; anything else is recomputed and overwritten.
+//! records the same target, mode, cell id, seed, configuration and target
+//! output version ([`Target::output_version`](super::Target::output_version))
+//! as the cell being planned; anything else is recomputed and overwritten.
 
 use std::path::{Path, PathBuf};
 
@@ -30,6 +31,13 @@ pub struct CellRecord {
     pub seed: Seed,
     /// The cell's configuration.
     pub config: serde_json::Value,
+    /// The target's [`output_version`](super::Target::output_version) at
+    /// the time of writing: a target bumps it when the shape or meaning of
+    /// its cell output changes, so that cells written by an older build are
+    /// recomputed instead of read as the new type. Absent (and 0) for every
+    /// target that never bumped it, so their files stay byte-identical.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub output_version: u32,
     /// What the cell computed.
     pub output: CellOutput,
 }
@@ -44,7 +52,12 @@ impl CellRecord {
             && self.cell == other.cell
             && self.seed == other.seed
             && self.config == other.config
+            && self.output_version == other.output_version
     }
+}
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
 }
 
 /// `<out>/cells/<target>/<mode>/<cell>.json`.
@@ -94,6 +107,8 @@ pub fn lookup_bytes(bytes: &[u8], expected: &CellRecord) -> Lookup {
         "seed"
     } else if record.config != expected.config {
         "configuration"
+    } else if record.output_version != expected.output_version {
+        "output version"
     } else {
         "target, mode or cell id"
     };
@@ -174,6 +189,7 @@ mod tests {
             cell: "c=1".into(),
             seed: Seed::root(3).child("T").child("c=1"),
             config: json!({"a": 0.1, "b": [1, 2]}),
+            output_version: 0,
             output,
         }
     }
@@ -260,6 +276,25 @@ mod tests {
         let mut other_format = expected.clone();
         other_format.format = FORMAT + 1;
         assert!(matches!(lookup(&path, &other_format), Lookup::Stale(m) if m.contains("format")));
+        let mut other_output = expected.clone();
+        other_output.output_version = 1;
+        assert!(
+            matches!(lookup(&path, &other_output), Lookup::Stale(m) if m.contains("output version"))
+        );
+        // Version 0 is not written: a file of a target that never bumped
+        // its version has no such key (its bytes are unchanged), and one
+        // that did records it.
+        let text = std::fs::read_to_string(&path).expect("read");
+        assert!(!text.contains("output_version"), "{text}");
+        let mut versioned = record(json!(1));
+        versioned.output_version = 3;
+        store(&path, &versioned).expect("store");
+        let text = std::fs::read_to_string(&path).expect("read");
+        assert!(text.contains("\"output_version\": 3"), "{text}");
+        assert!(matches!(lookup(&path, &other_output), Lookup::Stale(_)));
+        other_output.output_version = 3;
+        assert!(matches!(lookup(&path, &other_output), Lookup::Hit(_)));
+        store(&path, &record(json!(1))).expect("store");
 
         let bytes = std::fs::read(&path).expect("read");
         std::fs::write(&path, &bytes[..bytes.len() / 2]).expect("truncate");

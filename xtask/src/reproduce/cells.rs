@@ -86,6 +86,7 @@ pub fn plan<'a>(
                     seed: cell_seed(root_seed, target.id(), &spec.id),
                     cell: spec.id,
                     config: spec.config,
+                    output_version: target.output_version(),
                     output: serde_json::Value::Null,
                 },
             });

@@ -77,6 +77,15 @@ pub trait Target: Sync {
         None
     }
 
+    /// Version of this target's cell output. Bump it when the shape or
+    /// the meaning of what [`Target::run_cell`] returns changes without a
+    /// change of the cells' configurations: cached cells of another version
+    /// are then recomputed, never read as the new type. 0 (the default) is
+    /// not written into cell files.
+    fn output_version(&self) -> u32 {
+        0
+    }
+
     /// An estimate of the work of `cell`, in arbitrary units, used to
     /// balance shards (`reproduce --shard K/N`). Only ratios between cells
     /// matter. The default, [`estimated_cost`](super::shard::estimated_cost),
