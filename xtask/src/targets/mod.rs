@@ -44,6 +44,7 @@ pub fn registry() -> Vec<Box<dyn Target>> {
         )),
         Box::new(ch5::f5_9::SomScaling(crate::reproduce::Reading::Thesis)),
         Box::new(ch5::f5_9::SomScaling(crate::reproduce::Reading::Author)),
+        Box::new(ch5::f5_11::RobotTransfer),
         Box::new(ch6::f6_1::SelfReplication),
         Box::new(ch6::h6_2::PrimesHeadline),
         Box::new(ch6::b6_3::EvolvedPriors),

@@ -12,5 +12,6 @@ pub mod f5_5;
 pub mod f5_6;
 pub mod f5_7;
 pub mod f5_8;
+pub mod f5_11;
 pub mod f5_9;
 pub mod setup;
