@@ -180,6 +180,10 @@ pub struct RobotOutput {
     /// Nodes whose most similar stored source is each source found, in
     /// S order (empty entries for sources not found).
     pub nodes_per_source: Vec<usize>,
+    /// Per source found (S order): the average return (eq. 3.6, 10 trials
+    /// of 300 greedy actions) of its learned values on its own task, and of
+    /// zero values (a random walk) from the same starts.
+    pub source_eval: Vec<[f64; 2]>,
     /// Per target: the return of each method, in [`RobotConfig::methods`]
     /// order.
     pub returns: Vec<Vec<f64>>,
@@ -240,6 +244,7 @@ pub fn run(config: &RobotConfig, run: u32, seed: Seed) -> Result<RobotOutput, Ch
         fe_frequency: out.fe_frequency.clone(),
         kb_nodes: 0,
         nodes_per_source: vec![],
+        source_eval: vec![],
         returns: vec![],
         reached: vec![],
         steps: vec![],
@@ -261,6 +266,33 @@ pub fn run(config: &RobotConfig, run: u32, seed: Seed) -> Result<RobotOutput, Ch
     }
     if sources.is_empty() {
         return Ok(output);
+    }
+    // How good is each source at its own task? (The advice is only as good
+    // as the sources' greedy actions.)
+    let zero = rl_core::value::LinearQ::zeros(env_actions(), features.dim())
+        .map_err(TransferError::from)?;
+    let eval = rl_core::eval::EvalParams::new(10, 300).map_err(TransferError::from)?;
+    let mut k_found = 0;
+    for k in 0..3 {
+        if !output.sources_found[k] {
+            continue;
+        }
+        let task = explored
+            .reported_task(k + 1)
+            .ok_or_else(|| Ch5Error::World(format!("no task S{}", k + 1)))?;
+        let mut pair = [0.0; 2];
+        for (i, q) in [&sources[k_found], &zero].into_iter().enumerate() {
+            let mut rng = Seed::root(config.seed)
+                .child("source-eval")
+                .index(u64::from(run))
+                .index(k as u64)
+                .rng();
+            let mut w = env.clone();
+            pair[i] = rl_core::eval::average_return(&mut w, &task, &features, q, eval, &mut rng)
+                .map_err(TransferError::from)?;
+        }
+        output.source_eval.push(pair);
+        k_found += 1;
     }
     let weights: Vec<Vec<f64>> = sources.iter().map(|q| q.weights().to_vec()).collect();
     let dim = features.dim() * env_actions();
@@ -450,6 +482,7 @@ impl Experiment for RobotTransfer {
                 "sources found",
                 "KB nodes",
                 "nodes per source",
+                "each source's greedy return on its own task (learned / zero values)",
             ],
         );
         for (cell, o) in done {
@@ -468,6 +501,11 @@ impl Experiment for RobotTransfer {
                     .join(" "),
                 o.kb_nodes.to_string(),
                 format!("{:?}", o.nodes_per_source),
+                o.source_eval
+                    .iter()
+                    .map(|p| format!("{} / {}", sig(p[0], 3), sig(p[1], 3)))
+                    .collect::<Vec<_>>()
+                    .join(", "),
             ]);
         }
         let diverged: Vec<String> = done
@@ -505,6 +543,18 @@ impl Experiment for RobotTransfer {
             .iter()
             .filter(|o| o.nodes_per_source.iter().filter(|&&n| n > 0).count() <= 1)
             .count();
+        // Are the sources better than a random walk at their own tasks?
+        let evals: Vec<[f64; 2]> = outs
+            .iter()
+            .flat_map(|o| o.source_eval.iter().copied())
+            .collect();
+        let better = evals.iter().filter(|p| p[0] > p[1]).count();
+        let source_quality = format!(
+            "Each source's greedy policy on its own task: {better} of {} better than zero values (mean {} vs {}).",
+            evals.len(),
+            sig(mean(&evals.iter().map(|p| p[0]).collect::<Vec<_>>()), 4),
+            sig(mean(&evals.iter().map(|p| p[1]).collect::<Vec<_>>()), 4)
+        );
         let mut claims = vec![
             Claim::new(
                 "during the random exploration the environment features are clustered, identifying the tasks of \
@@ -525,7 +575,7 @@ impl Experiment for RobotTransfer {
                 higher(1) == TARGETS && !finished.is_empty(),
                 format!(
                     "{} of {TARGETS} targets; {}. The map's nodes are all most similar to one source in {one_node} of {} \
-                     runs; advised by the sources themselves (ablation): {} of {TARGETS} targets higher; {}",
+                     runs; advised by the sources themselves (ablation): {} of {TARGETS} targets higher; {}. {source_quality}",
                     higher(1),
                     listing(1),
                     outs.len(),
