@@ -53,6 +53,7 @@ pub fn registry() -> Vec<Box<dyn Target>> {
         Box::new(app_a::fa4::CircleErrors),
         Box::new(app_a::fa5::HeadingConsensusRun),
         Box::new(app_a::fa6::MappingNavigation),
+        Box::new(app_a::swarm_picture::SwarmPicture),
     ]
 }
 

@@ -10,7 +10,9 @@
 //!   the runs of [`circle`];
 //! - [`fa5`]: heading consensus of 6 robots in one arena (Fig. A.5);
 //! - [`fa6`]: random-walk mapping by 2 robots in one arena, A* and path
-//!   following (Fig. A.6).
+//!   following (Fig. A.6);
+//! - [`swarm_picture`]: the swarm picture of issue 12 (many robots
+//!   wandering in one arena, trajectories per robot; no thesis figure).
 //!
 //! [`shared`] holds what they have in common: frames, time series, the
 //! map figure.
@@ -22,3 +24,4 @@ pub mod fa4;
 pub mod fa5;
 pub mod fa6;
 pub mod shared;
+pub mod swarm_picture;
