@@ -489,8 +489,25 @@ impl QLambda {
     }
 }
 
-impl Learner for QLambda {
-    fn update(&mut self, q: &mut LinearQ, e: &Experience<'_>) -> Result<f64> {
+/// Which weights one Q(lambda) update moves (eq. 2.7 or the author's ch. 5
+/// rule).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Reach {
+    /// Every weight with a trace: `w += alpha delta e` (eq. 2.7).
+    Eligible,
+    /// Only the taken action's column: `w(:, a) += alpha delta e(:, a)`.
+    TakenColumn,
+}
+
+impl QLambda {
+    /// One update reaching `reach`; everything but step 5 is shared by
+    /// [`QLambda`] and [`ColumnQLambda`].
+    fn update_reaching(
+        &mut self,
+        q: &mut LinearQ,
+        e: &Experience<'_>,
+        reach: Reach,
+    ) -> Result<f64> {
         check(q, e)?;
         if self.traces.capacity() != q.weights().len() {
             return Err(crate::DimensionError {
@@ -518,17 +535,307 @@ impl Learner for QLambda {
             self.traces.replace(i as usize * n + e.action)?;
         }
         let step = p.step_scaling.step(p.alpha.get(), e.x.len()) * delta;
-        if e.status.is_done() {
-            self.traces.apply(q.weights_mut(), step)?; // eq. 2.7
-            self.traces.clear();
-        } else {
+        match (reach, e.status.is_done()) {
+            (Reach::Eligible, true) => self.traces.apply(q.weights_mut(), step)?, // eq. 2.7
             // Eq. 2.7 and 2.8 in one pass over the eligible weights.
-            self.traces.apply_and_advance(q.weights_mut(), step)?;
+            (Reach::Eligible, false) => self.traces.apply_and_advance(q.weights_mut(), step)?,
+            (Reach::TakenColumn, done) => {
+                self.traces
+                    .apply_column(q.weights_mut(), step, e.action, n)?;
+                if !done {
+                    // Every column decays, the taken one included.
+                    self.traces.advance();
+                }
+            }
+        }
+        if e.status.is_done() {
+            self.traces.clear();
         }
         Ok(delta)
+    }
+}
+
+impl Learner for QLambda {
+    fn update(&mut self, q: &mut LinearQ, e: &Experience<'_>) -> Result<f64> {
+        self.update_reaching(q, e, Reach::Eligible)
     }
 
     fn reset_episode(&mut self) {
         self.traces.clear();
+    }
+}
+
+/// Q(lambda) as the thesis author's published code updates it: only the
+/// taken action's column of the weight matrix moves,
+/// `w(:, a) += alpha delta e(:, a)`, while the traces of every column decay
+/// by gamma lambda.
+///
+/// `GKthom/SOM-based-transfer-in-RL`, `Q_learnfromSOM_explore.m` lines
+/// 63-77 (the same lines are in `Q_learn.m` 36-53, `Q_learn_plain.m` 30-47
+/// and `Q_learn_clustering.m` 49-66, the source-task learners):
+/// - `err = R - Q(s, a)` (63-64); `ef = e(:, a)` with `ef(feats == 1) = 1`
+///   (67-68): a replacing trace, set in the taken action's column only,
+///   for the active features of `s`;
+/// - at the goal (`R == p.highreward`, 69-71) `w(:, a) += alpha err ef`
+///   without bootstrap, and the episode ends (the traces are zeroed when
+///   the next one starts, line 26);
+/// - otherwise `err += gamma max_a' Q(s', a')` from the weights before the
+///   update (73-74), `w(:, a) += alpha err ef` (75), `e(:, a) = ef` (76),
+///   `e = lambda gamma e` (77): all columns decay, none is cut (no Watkins
+///   cut: exploratory and advised actions keep the traces).
+///
+/// So a column's decayed trace is used only when its action is taken
+/// again: credit for the reward reaches earlier states only through the
+/// steps that took the same action. Eq. 2.7, [`QLambda`], moves every
+/// traced weight. Everything else ([`QLambdaParams`]: alpha per feature
+/// or shared, the optional Watkins cut, the trace threshold, no bootstrap
+/// on `Terminated`, bootstrap then clear on `Truncated`) is [`QLambda`]'s;
+/// with one action the two rules are the same.
+///
+/// It is a type of its own, not a field of [`QLambdaParams`], so every
+/// saved [`QLambda`], `Horde` and `BatchHorde` keeps its serialised form:
+/// this one serialises exactly as the [`QLambda`] it wraps (validated the
+/// same way) and is persisted under its own kind name.
+///
+/// ```
+/// use rl_core::env::EpisodeStatus;
+/// use rl_core::features::ActiveFeatures;
+/// use rl_core::learner::{ColumnQLambda, Experience, Learner, QLambda, QLambdaParams};
+/// use rl_core::value::LinearQ;
+///
+/// // Three cells in a row, two actions; action 0 then action 1 reaches a +1 goal.
+/// let x: Vec<_> = (0..3).map(|i| ActiveFeatures::from_indices(3, [i])).collect::<Result<_, _>>()?;
+/// let steps = [(0, 0.0, EpisodeStatus::Running), (1, 1.0, EpisodeStatus::Terminated)];
+/// let params = QLambdaParams::new(0.5, 1.0, 1.0)?;
+/// let (mut q_col, mut q_all) = (LinearQ::zeros(2, 3)?, LinearQ::zeros(2, 3)?);
+/// let mut col = ColumnQLambda::new(params, &q_col);
+/// let mut all = QLambda::new(params, &q_all);
+/// for (t, &(action, reward, status)) in steps.iter().enumerate() {
+///     let e = Experience { x: &x[t], action, reward, x_next: &x[t + 1], status };
+///     col.update(&mut q_col, &e)?;
+///     all.update(&mut q_all, &e)?;
+/// }
+/// assert_eq!(q_all.q(&x[0], 0)?, 0.5); // eq. 2.7: the trace of (cell 0, action 0) is credited
+/// assert_eq!(q_col.q(&x[0], 0)?, 0.0); // the author's rule: only action 1's column moved
+/// assert_eq!(q_col.q(&x[1], 1)?, 0.5);
+/// # Ok::<(), rl_core::RlError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct ColumnQLambda(QLambda);
+
+impl ColumnQLambda {
+    /// A learner for models shaped like `q`, with empty traces.
+    pub fn new(params: QLambdaParams, q: &LinearQ) -> Self {
+        ColumnQLambda(QLambda::new(params, q))
+    }
+
+    /// The hyperparameters.
+    pub fn params(&self) -> &QLambdaParams {
+        self.0.params()
+    }
+
+    /// The current eligibility traces (every column's).
+    pub fn traces(&self) -> &SparseTraces {
+        self.0.traces()
+    }
+}
+
+impl Learner for ColumnQLambda {
+    fn update(&mut self, q: &mut LinearQ, e: &Experience<'_>) -> Result<f64> {
+        self.0.update_reaching(q, e, Reach::TakenColumn)
+    }
+
+    fn reset_episode(&mut self) {
+        self.0.reset_episode();
+    }
+}
+
+impl crate::persist::Persist for ColumnQLambda {
+    const KIND: &'static str = "rl-core/ColumnQLambda";
+    const SCHEMA: u16 = 1;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::EpisodeStatus;
+    use proptest::prelude::*;
+
+    fn cell(dim: usize, i: usize) -> ActiveFeatures {
+        ActiveFeatures::from_indices(dim, [i]).unwrap()
+    }
+
+    /// Two steps in distinct cells with distinct actions, then a third
+    /// with the first action again: returns the model after each step.
+    fn three_steps(learner: &mut impl Learner) -> Vec<LinearQ> {
+        let mut q = LinearQ::zeros(3, 4).unwrap();
+        let x: Vec<_> = (0..4).map(|i| cell(4, i)).collect();
+        let mut out = Vec::new();
+        for (t, (action, reward)) in [(0, -1.0), (1, -1.0), (0, 10.0)].into_iter().enumerate() {
+            let e = Experience {
+                x: &x[t],
+                action,
+                reward,
+                x_next: &x[t + 1],
+                status: EpisodeStatus::Running,
+            };
+            learner.update(&mut q, &e).unwrap();
+            out.push(q.clone());
+        }
+        out
+    }
+
+    #[test]
+    fn only_the_taken_column_moves_while_every_trace_decays() {
+        let params = QLambdaParams::new(0.5, 0.9, 0.8).unwrap();
+        let q0 = LinearQ::zeros(3, 4).unwrap();
+        let mut col = ColumnQLambda::new(params, &q0);
+        let qs = three_steps(&mut col);
+        // Step 2 took action 1: column 0 (traced at step 1) must not move.
+        for f in 0..4 {
+            assert_eq!(
+                qs[1].weights()[qs[1].index(f, 0)],
+                qs[0].weights()[qs[0].index(f, 0)]
+            );
+            assert_eq!(qs[1].weights()[qs[1].index(f, 2)], 0.0);
+        }
+        // Step 3 took action 0 again: column 0 moved at cells 0 and 2,
+        // column 1 did not.
+        for f in 0..4 {
+            assert_eq!(
+                qs[2].weights()[qs[2].index(f, 1)],
+                qs[1].weights()[qs[1].index(f, 1)]
+            );
+        }
+        assert_ne!(
+            qs[2].weights()[qs[2].index(0, 0)],
+            qs[1].weights()[qs[1].index(0, 0)]
+        );
+        // Traces: (cell 0, a 0) set at step 1 and decayed three times;
+        // (cell 1, a 1) set at step 2, decayed twice; (cell 2, a 0) once.
+        let gl = 0.9 * 0.8;
+        let t = col.traces();
+        assert!((t.get(q0.index(0, 0)) - gl * gl * gl).abs() < 1e-15);
+        assert!((t.get(q0.index(1, 1)) - gl * gl).abs() < 1e-15);
+        assert!((t.get(q0.index(2, 0)) - gl).abs() < 1e-15);
+        assert_eq!(t.len(), 3);
+
+        // Eq. 2.7 differs exactly there: step 2 moved column 0.
+        let mut all = QLambda::new(params, &q0);
+        let qa = three_steps(&mut all);
+        assert_ne!(
+            qa[1].weights()[qa[1].index(0, 0)],
+            qa[0].weights()[qa[0].index(0, 0)]
+        );
+    }
+
+    #[test]
+    fn goal_step_has_no_bootstrap_and_clears_the_traces() {
+        let params = QLambdaParams::new(0.5, 0.9, 0.9).unwrap();
+        let mut q = LinearQ::from_weights(2, 2, vec![0.0, 0.0, 7.0, 7.0]).unwrap();
+        let mut col = ColumnQLambda::new(params, &q);
+        let (x, x2) = (cell(2, 0), cell(2, 1));
+        let e = Experience {
+            x: &x,
+            action: 1,
+            reward: 100.0,
+            x_next: &x2,
+            status: EpisodeStatus::Terminated,
+        };
+        assert_eq!(col.update(&mut q, &e).unwrap(), 100.0); // r - Q(s, a), no gamma max Q(s')
+        assert_eq!(q.q(&x, 1).unwrap(), 50.0);
+        assert!(col.traces().is_empty());
+    }
+
+    #[test]
+    fn one_action_makes_the_rules_equal_and_the_form_is_qlambdas() {
+        let params = QLambdaParams::new(0.3, 0.9, 0.9).unwrap();
+        let mut qc = LinearQ::zeros(1, 5).unwrap();
+        let mut qa = qc.clone();
+        let (mut col, mut all) = (ColumnQLambda::new(params, &qc), QLambda::new(params, &qa));
+        for t in 0..4 {
+            let (x, x2) = (cell(5, t), cell(5, t + 1));
+            let status = if t == 3 {
+                EpisodeStatus::Terminated
+            } else {
+                EpisodeStatus::Running
+            };
+            let e = Experience {
+                x: &x,
+                action: 0,
+                reward: t as f64,
+                x_next: &x2,
+                status,
+            };
+            assert_eq!(
+                col.update(&mut qc, &e).unwrap(),
+                all.update(&mut qa, &e).unwrap()
+            );
+        }
+        assert_eq!(qc, qa);
+        let cfg = bincode::config::standard();
+        let (bc, ba) = (
+            bincode::serde::encode_to_vec(&col, cfg).unwrap(),
+            bincode::serde::encode_to_vec(&all, cfg).unwrap(),
+        );
+        assert_eq!(bc, ba);
+        let back =
+            crate::persist::from_bytes::<ColumnQLambda>(&crate::persist::to_bytes(&col).unwrap());
+        assert_eq!(back.unwrap(), col);
+    }
+
+    proptest! {
+        /// The rule's invariant, step by step over random episodes: every
+        /// weight outside the taken action's column is bit-for-bit
+        /// unchanged; each weight of that column moves by
+        /// `step * e(i, a)` with the trace just set; and afterwards every
+        /// trace is the decayed (gamma lambda) trace before the step, with
+        /// the taken column's active features replaced by 1, or dropped
+        /// below the threshold (all cleared when the episode ends).
+        #[test]
+        fn updates_stay_in_the_taken_column_and_traces_decay(
+            actions in 1usize..5,
+            steps in proptest::collection::vec((0usize..6, 0usize..6, 0usize..5, -5.0f64..5.0, 0u8..10), 1..40),
+            lambda in 0.0f64..=1.0,
+        ) {
+            let (dim, gamma) = (6, 0.9);
+            let params = QLambdaParams::new(0.3, gamma, lambda).unwrap();
+            let mut q = LinearQ::zeros(actions, dim).unwrap();
+            let mut col = ColumnQLambda::new(params, &q);
+            for (f1, f2, a, r, end) in steps {
+                let a = a % actions;
+                let x = ActiveFeatures::from_indices(dim, [f1, (f1 + 1) % dim]).unwrap();
+                let x2 = cell(dim, f2);
+                let status = match end {
+                    0 => EpisodeStatus::Terminated,
+                    1 => EpisodeStatus::Truncated,
+                    _ => EpisodeStatus::Running,
+                };
+                let before = q.clone();
+                let mut expected: Vec<f64> = (0..q.weights().len()).map(|i| col.traces().get(i)).collect();
+                for &i in x.indices() {
+                    expected[q.index(i as usize, a)] = 1.0;
+                }
+                let delta = col.update(&mut q, &Experience { x: &x, action: a, reward: r, x_next: &x2, status }).unwrap();
+                let step = 0.3 * delta;
+                for (i, (&w, &w0)) in q.weights().iter().zip(before.weights()).enumerate() {
+                    if i % actions == a {
+                        prop_assert!((w - (w0 + step * expected[i])).abs() <= 1e-12 * (1.0 + w0.abs()));
+                    } else {
+                        prop_assert_eq!(w.to_bits(), w0.to_bits());
+                    }
+                }
+                for (i, &e) in expected.iter().enumerate() {
+                    let got = col.traces().get(i);
+                    let want = e * (gamma * lambda);
+                    if status.is_done() || want < QLambdaParams::DEFAULT_TRACE_THRESHOLD {
+                        prop_assert_eq!(got, 0.0);
+                    } else {
+                        prop_assert!((got - want).abs() <= 1e-15);
+                    }
+                }
+            }
+        }
     }
 }

@@ -88,7 +88,9 @@ pub mod prelude {
     pub use crate::eval::{EvalParams, average_return, ge};
     pub use crate::features::{ActiveFeatures, BinSpec, FeatureMap, OneHotBins, Tabular};
     pub use crate::horde::{BehaviourStep, Horde};
-    pub use crate::learner::{Experience, Learner, QLambda, QLambdaParams, QLearning, StepScaling};
+    pub use crate::learner::{
+        ColumnQLambda, Experience, Learner, QLambda, QLambdaParams, QLearning, StepScaling,
+    };
     pub use crate::policy::{EpsilonBetaGreedy, EpsilonGreedy, Greedy, Policy, Softmax, greedy};
     pub use crate::seed::{RlRng, Seed};
     pub use crate::task::{GoalRewards, GoalTask, Task};

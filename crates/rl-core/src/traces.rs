@@ -185,6 +185,48 @@ impl SparseTraces {
         Ok(())
     }
 
+    /// `w += step * e` restricted to one column of a weight matrix laid out
+    /// feature-major with `columns` columns (weight `i` is in column
+    /// `i % columns`, as in [`LinearQ`](crate::value::LinearQ), whose
+    /// columns are the actions): the weights of the other columns are left
+    /// alone, whatever their traces. `columns` must be at least 1 and
+    /// `column` below it.
+    ///
+    /// ```
+    /// use rl_core::traces::SparseTraces;
+    /// // Two features x three actions: weight index = feature * 3 + action.
+    /// let mut e = SparseTraces::new(6, 0.5, 1e-3)?;
+    /// e.replace(0 * 3 + 1)?; // feature 0, action 1
+    /// e.replace(1 * 3 + 2)?; // feature 1, action 2
+    /// let mut w = vec![0.0; 6];
+    /// e.apply_column(&mut w, 2.0, 1, 3)?;
+    /// assert_eq!(w, [0.0, 2.0, 0.0, 0.0, 0.0, 0.0]); // only column 1 moved
+    /// assert!(e.apply_column(&mut w, 2.0, 3, 3).is_err());
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
+    #[inline]
+    pub fn apply_column(
+        &self,
+        weights: &mut [f64],
+        step: f64,
+        column: usize,
+        columns: usize,
+    ) -> Result<()> {
+        self.check_len(weights)?;
+        if column >= columns {
+            return Err(RlError::InvalidAction {
+                action: column,
+                num_actions: columns,
+            });
+        }
+        for (&i, &v) in self.index.iter().zip(&self.value) {
+            if i as usize % columns == column {
+                weights[i as usize] += step * v;
+            }
+        }
+        Ok(())
+    }
+
     /// [`apply`](Self::apply) then [`advance`](Self::advance): eq. 2.7 and
     /// 2.8 together.
     #[inline]

@@ -12,6 +12,8 @@
 //! | most similar node recomputed ([`Recompute`]) | every step (Algorithm 7, line 4 inside the step loop) | once per episode (`Q_learnfromSOM_explore.m`: the cosine loop runs before `while`) |
 //! | target's initial weights ([`TargetInit`]) | not stated; the learner's initial value 0 here, as the project's other runs | uniform in [0, 1) (`w=rand(length(feats),p.A)`, also in `Q_learn_plain.m`) |
 //! | alpha per active feature ([`StepScaling`]) | not stated; shared by the active features, as the project's ch. 3 learners | per feature (`w(:,a)=w(:,a)+p.alpha*err*ef`) |
+//! | weights a Q(lambda) update moves ([`TraceUpdate`]) | every traced weight (eq. 2.7) | the taken action's column only, `w(:,a) += alpha err e(:,a)`, every column's trace decaying (`Q_learnfromSOM_explore.m` lines 63-77; `rl_core`'s `ColumnQLambda`) |
+//! | what the evaluations score ([`EvalTask`]) | the learning task (its rewards and starts: the thesis names no others) | a separate evaluation task: +100 in the goal, -10 elsewhere, no bump penalty, starts uniform over the arena (`calcret.m` lines 5-33, called before every episode at `Q_learnfromSOM_explore.m` line 27 and `Q_learn_plain.m` line 9); the presets keep [`EvalTask::Learning`], since only the world knows its evaluation task: a caller that has one sets [`EvalTask::Separate`] (the ch. 5 targets do) |
 //!
 //! Both readings agree on the rest: Q(lambda) with alpha 0.3, gamma 0.9,
 //! lambda 0.9 and no Watkins cut (section 5.4.1; `parameters.m`, the code
@@ -19,12 +21,16 @@
 //! from the winner of eq. 5.1 with ties broken at random (`argmax.m`),
 //! no random actions in SOM-advised exploration (the code's `a=randi(p.A)`
 //! branch is commented out) and evaluation by 100 greedy roll-outs of 100
-//! steps after every episode (section 5.4.1, Fig. 5.7; `calcret.m`).
+//! steps after every episode, apart from the learning episodes (section
+//! 5.4.1, Fig. 5.7; `calcret.m`: the learning curve is never the training
+//! episodes' rewards).
 //!
 //! The PPR baseline's parameters are the thesis's (section 5.4.1, citing
 //! Fernandez and Veloso): psi = 1, nu = 0.95, tau = 0, delta tau = 0.05.
 
 use rl_core::learner::StepScaling;
+#[cfg(doc)]
+use rl_core::learner::{ColumnQLambda, QLambda};
 use rl_core::policy::EpsilonGreedy;
 use serde::{Deserialize, Serialize};
 use som_transfer::TieBreak;
@@ -59,6 +65,59 @@ pub struct TransferConfig {
     pub eval: EvalConfig,
     /// How exploratory actions are chosen.
     pub method: Method,
+    /// Which weights a Q(lambda) update moves. Written only when not
+    /// [`TraceUpdate::Eligible`], so the thesis reading serialises (and
+    /// caches) as it always did.
+    #[serde(default, skip_serializing_if = "TraceUpdate::is_eligible")]
+    pub trace_update: TraceUpdate,
+    /// What the evaluations score. Written only when not
+    /// [`EvalTask::Learning`].
+    #[serde(default, skip_serializing_if = "EvalTask::is_learning")]
+    pub eval_task: EvalTask,
+}
+
+/// Which weights a Q(lambda) update of the target moves (no difference for
+/// one-step Q-learning, which moves only the taken action's weights
+/// anyway).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TraceUpdate {
+    /// Every weight with a trace, `w += alpha delta e` (eq. 2.7): `rl_core`'s
+    /// [`QLambda`].
+    #[default]
+    Eligible,
+    /// Only the taken action's column, `w(:, a) += alpha delta e(:, a)`,
+    /// while the traces of every column decay by gamma lambda: the author's
+    /// code (`Q_learnfromSOM_explore.m` lines 63-77), `rl_core`'s
+    /// [`ColumnQLambda`].
+    TakenColumn,
+}
+
+impl TraceUpdate {
+    /// `true` for eq. 2.7.
+    pub fn is_eligible(&self) -> bool {
+        *self == TraceUpdate::Eligible
+    }
+}
+
+/// What the greedy roll-outs of an evaluation score (eq. 3.6).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EvalTask {
+    /// The learning task in the learning world: its rewards, its starts.
+    #[default]
+    Learning,
+    /// A separate evaluation task and world handed to the run with
+    /// [`TransferRun::evaluate_on`](super::TransferRun::evaluate_on) (for
+    /// the ch. 5 world, `StimulusWorld::eval_task` and `for_evaluation`:
+    /// the author's `calcret.m`). A run that evaluates without one fails
+    /// with a typed error rather than scoring the learning task.
+    Separate,
+}
+
+impl EvalTask {
+    /// `true` for the learning task.
+    pub fn is_learning(&self) -> bool {
+        *self == EvalTask::Learning
+    }
 }
 
 /// The target's weights before learning.
@@ -231,15 +290,22 @@ impl TransferConfig {
                 schedule: EvalSchedule::Every(1),
             },
             method,
+            trace_update: TraceUpdate::Eligible,
+            eval_task: EvalTask::Learning,
         }
     }
 
     /// The author's code's reading (`parameters.m`,
     /// `Q_learnfromSOM_explore.m`): as [`thesis`](Self::thesis) but alpha
-    /// per active feature and initial weights uniform in [0, 1).
+    /// per active feature, initial weights uniform in [0, 1) and the update
+    /// of the taken action's trace column only
+    /// ([`TraceUpdate::TakenColumn`]). The author's separate evaluation
+    /// task (`calcret.m`) is the world's: set [`EvalTask::Separate`] and
+    /// hand it to the run.
     pub fn author(method: Method) -> Self {
         let mut c = Self::thesis(method);
         c.learner.step_scaling = StepScaling::PerFeature;
+        c.trace_update = TraceUpdate::TakenColumn;
         c.init = TargetInit::Uniform {
             low: 0.0,
             high: 1.0,
@@ -480,6 +546,35 @@ mod tests {
         assert_eq!(
             TransferConfig::author(m).learner.step_scaling,
             StepScaling::PerFeature
+        );
+        assert_eq!(
+            TransferConfig::thesis(m).trace_update,
+            TraceUpdate::Eligible
+        );
+        assert_eq!(
+            TransferConfig::author(m).trace_update,
+            TraceUpdate::TakenColumn
+        );
+        assert_eq!(TransferConfig::thesis(m).eval_task, EvalTask::Learning);
+    }
+
+    #[test]
+    fn default_rules_are_not_written_so_old_forms_and_keys_stay() {
+        let thesis = TransferConfig::thesis(Method::SomAdvised(SomAdvice::thesis()));
+        let json = serde_json::to_string(&thesis).unwrap();
+        assert!(!json.contains("trace_update") && !json.contains("eval_task"));
+        // A form written before the fields existed reads as eq. 2.7 on the
+        // learning task.
+        let back: TransferConfig = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, thesis);
+        let mut author = TransferConfig::author(Method::epsilon_greedy());
+        author.eval_task = EvalTask::Separate;
+        let json = serde_json::to_string(&author).unwrap();
+        assert!(json.contains(r#""trace_update":"TakenColumn""#));
+        assert!(json.contains(r#""eval_task":"Separate""#));
+        assert_eq!(
+            serde_json::from_str::<TransferConfig>(&json).unwrap(),
+            author
         );
     }
 

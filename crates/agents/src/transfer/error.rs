@@ -47,6 +47,13 @@ pub enum TransferError {
     /// An error from the SOM knowledge base.
     #[error(transparent)]
     Som(#[from] SomError),
+    /// The evaluation task given does not fit the configuration's
+    /// [`EvalTask`](super::EvalTask): [`Separate`](super::EvalTask::Separate)
+    /// but none given with
+    /// [`TransferRun::evaluate_on`](super::TransferRun::evaluate_on), or one
+    /// given for [`Learning`](super::EvalTask::Learning).
+    #[error("evaluation task: {0}")]
+    EvaluationTask(&'static str),
     /// An error from the agents' shared machinery.
     #[error(transparent)]
     Agent(#[from] AgentError),

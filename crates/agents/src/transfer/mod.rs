@@ -50,7 +50,8 @@ pub mod som_advised;
 pub mod trace;
 
 pub use config::{
-    CheckedTransfer, Method, PolicyReuse, Recompute, SomAdvice, TargetInit, TransferConfig,
+    CheckedTransfer, EvalTask, Method, PolicyReuse, Recompute, SomAdvice, TargetInit, TraceUpdate,
+    TransferConfig,
 };
 pub use error::{Result, TransferConfigError, TransferError};
 pub use library::SourceLibrary;

@@ -6,14 +6,16 @@ use rand::RngExt;
 use rl_core::env::{Environment, Transition};
 use rl_core::eval::{average_return, non_goal_start};
 use rl_core::features::{ActiveFeatures, FeatureMap};
-use rl_core::learner::{Experience, Learner, QLambda};
+use rl_core::learner::{ColumnQLambda, Experience, Learner, QLambda};
 use rl_core::seed::{RlRng, Seed};
 use rl_core::task::{Task, task_status};
 use rl_core::time_limit::TimeLimit;
 use rl_core::value::LinearQ;
 use serde::{Deserialize, Serialize};
 
-use super::config::{CheckedMethod, CheckedTransfer, TargetInit, TransferConfig};
+use super::config::{
+    CheckedMethod, CheckedTransfer, EvalTask, TargetInit, TraceUpdate, TransferConfig,
+};
 use super::error::{Result, TransferError};
 use super::library::SourceLibrary;
 use super::policy_reuse::{Prq, ReuseOutput};
@@ -103,11 +105,18 @@ enum Explorer {
 /// do not use a stream leave the others untouched, so with advice or
 /// reuse switched off a run repeats epsilon-greedy Q-learning's
 /// trajectory bit for bit.
+///
+/// Evaluations score the learning task in a clone of the learning world
+/// unless the configuration says [`EvalTask::Separate`]; then the world
+/// and task given to [`evaluate_on`](Self::evaluate_on) are used.
 pub struct TransferRun<'a, E: Environment, F, T> {
     world: TimeLimit<E>,
     eval_env: E,
     features: &'a F,
     task: &'a T,
+    /// The task the evaluations score (the learning task unless
+    /// [`evaluate_on`](Self::evaluate_on) gave another).
+    eval_task: Option<&'a T>,
     checked: CheckedTransfer,
     library: SourceLibrary,
     q: LinearQ,
@@ -151,9 +160,12 @@ where
                 *w = low + (high - low) * rng.random::<f64>();
             }
         }
-        let learner: Box<dyn Learner> = match agent.q_lambda() {
-            Some(p) => Box::new(QLambda::new(*p, &q)),
-            None => Box::new(*agent.q_learning()),
+        let learner: Box<dyn Learner> = match (agent.q_lambda(), config.trace_update) {
+            (Some(p), TraceUpdate::Eligible) => Box::new(QLambda::new(*p, &q)),
+            (Some(p), TraceUpdate::TakenColumn) => Box::new(ColumnQLambda::new(*p, &q)),
+            // One-step Q-learning moves only the taken action's weights:
+            // both rules are this one.
+            (None, _) => Box::new(*agent.q_learning()),
         };
         let (explorer, method) = match checked.method() {
             CheckedMethod::EpsilonGreedy(p) => (Explorer::Epsilon(p), MethodKind::EpsilonGreedy),
@@ -182,6 +194,10 @@ where
             eval_env: env,
             features,
             task,
+            eval_task: match config.eval_task {
+                EvalTask::Learning => Some(task),
+                EvalTask::Separate => None,
+            },
             gamma: agent.q_learning().gamma().get(),
             library,
             learner,
@@ -204,6 +220,47 @@ where
             q,
             checked,
         })
+    }
+
+    /// Evaluates on `task` in `env` (its start rule draws the roll-outs'
+    /// starts) instead of the learning task and world: the configuration's
+    /// [`EvalTask::Separate`]. With [`EvalTask::Learning`] this is an
+    /// error, so a run cannot score another task than its configuration
+    /// (and cache key) says.
+    ///
+    /// ```
+    /// use agents::transfer::{EvalTask, Method, SourceLibrary, TransferConfig, TransferRun};
+    /// use rl_core::prelude::*;
+    ///
+    /// let at_4: fn(&usize) -> bool = |s| *s == 4;
+    /// let task = GoalTask::new(at_4, GoalRewards::NAVIGATION);
+    /// // An evaluation task that scores nothing: every g is 0.
+    /// let score = GoalTask::new(at_4, GoalRewards { goal: 0.0, bump: 0.0, step: 0.0 });
+    /// let mut cfg = TransferConfig::thesis(Method::epsilon_greedy());
+    /// cfg.episodes = 5;
+    /// cfg.eval.trials = 5;
+    /// let (env, f) = (Corridor::new(5)?, Tabular::new(5)?);
+    /// let none = || SourceLibrary::new(vec![]);
+    /// let new = |cfg: &TransferConfig| TransferRun::new(env.clone(), &f, &task, none()?, cfg, Seed::root(3));
+    /// // The configuration says the learning task: another one is refused.
+    /// assert!(new(&cfg)?.evaluate_on(env.clone(), &score).is_err());
+    /// cfg.eval_task = EvalTask::Separate;
+    /// assert!(new(&cfg)?.evaluate().is_err()); // separate, but none given
+    /// let learned = new(&cfg)?.evaluate_on(env.clone(), &score)?.run()?;
+    /// assert_eq!(learned.output.eval.len(), 5); // after every episode
+    /// assert!(learned.output.eval.iter().all(|e| e.average_return == 0.0));
+    /// assert!(learned.output.episodes.iter().any(|e| e.total_reward != 0.0)); // learning is scored by `task`
+    /// # Ok::<(), agents::transfer::TransferError>(())
+    /// ```
+    pub fn evaluate_on(mut self, env: E, task: &'a T) -> Result<Self> {
+        if self.checked.config().eval_task != EvalTask::Separate {
+            return Err(TransferError::EvaluationTask(
+                "given, but the configuration evaluates on the learning task",
+            ));
+        }
+        self.eval_env = env;
+        self.eval_task = Some(task);
+        Ok(self)
     }
 
     /// One learning episode from a random non-goal start to the task's goal
@@ -318,10 +375,13 @@ where
             Some(k) => self.seed.child("eval").index(u64::from(k)),
             None => self.seed.child("eval").child("initial"),
         };
+        let task = self.eval_task.ok_or(TransferError::EvaluationTask(
+            "the configuration evaluates on a separate task, but none was given",
+        ))?;
         let mut world = self.eval_env.clone();
         let g = average_return(
             &mut world,
-            self.task,
+            task,
             self.features,
             &self.q,
             self.checked.agent().eval(),
@@ -388,4 +448,54 @@ where
     T: Task<E::State>,
 {
     TransferRun::new(env, features, task, library, config, seed)?.run()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::transfer::Method;
+    use rl_core::features::Tabular;
+    use rl_core::task::{GoalRewards, GoalTask};
+    use rl_core::toy::Corridor;
+
+    /// The weights after `episodes` epsilon-greedy episodes in a corridor
+    /// of 6 cells (goal at the right end) under `rule`.
+    fn learned(rule: TraceUpdate, episodes: u32) -> LinearQ {
+        let task = GoalTask::new(|s: &usize| *s == 5, GoalRewards::NAVIGATION);
+        let mut cfg = TransferConfig::author(Method::epsilon_greedy());
+        cfg.trace_update = rule;
+        cfg.episodes = episodes;
+        cfg.max_steps = 200;
+        cfg.eval.schedule = crate::EvalSchedule::At(vec![]);
+        let none = SourceLibrary::new(vec![]).unwrap();
+        let f = Tabular::new(6).unwrap();
+        run(
+            Corridor::new(6).unwrap(),
+            &f,
+            &task,
+            none,
+            &cfg,
+            Seed::root(4),
+        )
+        .unwrap()
+        .q
+    }
+
+    #[test]
+    fn the_configured_trace_update_is_the_one_run() {
+        // The author preset runs the taken-column rule; eq. 2.7 from the
+        // same seed learns other weights (two actions, so traces of both
+        // columns exist within an episode).
+        assert_eq!(
+            TransferConfig::author(Method::epsilon_greedy()).trace_update,
+            TraceUpdate::TakenColumn
+        );
+        let (column, eligible) = (
+            learned(TraceUpdate::TakenColumn, 3),
+            learned(TraceUpdate::Eligible, 3),
+        );
+        assert_ne!(column, eligible);
+        // Bit for bit repeatable.
+        assert_eq!(column, learned(TraceUpdate::TakenColumn, 3));
+    }
 }

@@ -7,22 +7,24 @@
 //! | what | thesis reading | author reading |
 //! |---|---|---|
 //! | world | [`StimulusWorld::thesis`]: 100 bins per axis, 204 linear features | [`StimulusWorld::author`]: 30 bins per axis, 64 features |
-//! | learner | [`TransferConfig::thesis`]: zero weights, alpha shared by the active features | [`TransferConfig::author`]: weights uniform in `[0, 1)`, alpha per feature (`Q_learn.m`) |
+//! | learner | [`TransferConfig::thesis`]: zero weights, alpha shared by the active features, eq. 2.7 moves every traced weight | [`TransferConfig::author`]: weights uniform in `[0, 1)`, alpha per feature, only the taken action's trace column moves (`Q_learnfromSOM_explore.m` lines 63-77, `Q_learn.m` 36-53) |
+//! | evaluation | the learning task in the learning world | [`EvalTask::Separate`]: [`StimulusWorld::eval_task`] (no bump penalty) from [`StimulusWorld::for_evaluation`]'s starts (`calcret.m`) |
 //! | advice | per step (Algorithm 7) | once per episode (`Q_learnfromSOM_explore.m`) |
 //! | SOM | [`SomParams::thesis_text`] with the author's kappa0 = 0.1, map kept | [`SomParams::author`], a map of at most 4 nodes re-initialised (`GSOM_add_new.m`) |
 //!
 //! Both readings run Q(lambda) with alpha 0.3, gamma 0.9, lambda 0.9 and no
-//! Watkins cut (section 5.4.1, `parameters.m`); the author's update, which
-//! applies only the taken action's trace column (`w(:,a) += alpha err ef`),
-//! is not available to `agents::transfer` (see the report), so both use
-//! `rl_core`'s Q(lambda), whose divergence is caught ([`Divergence`]).
+//! Watkins cut (section 5.4.1, `parameters.m`); the thesis's with
+//! `rl_core`'s `QLambda` (eq. 2.7), the author's with `rl_core`'s
+//! `ColumnQLambda` (`w(:,a) += alpha err e(:,a)`, every trace column
+//! decaying). A divergence of either is caught ([`Divergence`]).
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use agents::EvalSchedule;
 use agents::transfer::{
-    Method, SomAdvice, SourceLibrary, TransferConfig, TransferError, TransferOutput, TransferRun,
+    EvalTask, Method, SomAdvice, SourceLibrary, TransferConfig, TransferError, TransferOutput,
+    TransferRun,
 };
 use evobot_sim::stimulus_world::{
     StimulusFeatures, StimulusState, StimulusTabular, StimulusTask, StimulusWorld,
@@ -127,11 +129,16 @@ pub fn features(world: &StimulusWorld, representation: Representation) -> Featur
     }
 }
 
-/// The transfer preset of `reading` with `method`.
+/// The transfer preset of `reading` with `method`. The author's reading
+/// evaluates on the world's evaluation task (`calcret.m`: no bump penalty,
+/// starts uniform over the arena), which [`learn`] hands to the run.
 pub fn preset(reading: Reading, method: Method) -> TransferConfig {
     match reading {
         Reading::Thesis => TransferConfig::thesis(method),
-        Reading::Author => TransferConfig::author(method),
+        Reading::Author => TransferConfig {
+            eval_task: EvalTask::Separate,
+            ..TransferConfig::author(method)
+        },
     }
 }
 
@@ -358,7 +365,9 @@ pub struct Learning {
 
 /// Runs `config` on `task` like `agents::transfer::run`, but a divergence (a
 /// non-finite TD error or value) ends the run early and is returned in
-/// [`Learning::diverged`] with what was measured so far.
+/// [`Learning::diverged`] with what was measured so far. With
+/// [`EvalTask::Separate`] the evaluations score `world`'s evaluation task
+/// of `task` from its evaluation starts.
 pub fn learn(
     world: &StimulusWorld,
     features: &Features,
@@ -367,7 +376,11 @@ pub fn learn(
     config: &TransferConfig,
     seed: Seed,
 ) -> Result<Learning, Ch5Error> {
+    let eval_task = world.eval_task(task);
     let mut run = TransferRun::new(world.clone(), features, task, library, config, seed)?;
+    if config.eval_task == EvalTask::Separate {
+        run = run.evaluate_on(world.for_evaluation(), &eval_task)?;
+    }
     let schedule = config.eval.schedule.clone();
     let mut diverged = None;
     let step = |run: &mut TransferRun<'_, _, _, _>, k: u32| -> Result<(), TransferError> {
