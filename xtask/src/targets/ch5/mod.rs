@@ -6,12 +6,12 @@
 //! knowledge base of each reading; [`compare`] runs methods side by side.
 
 pub mod compare;
+pub mod f5_11;
 pub mod f5_2;
 pub mod f5_4;
 pub mod f5_5;
 pub mod f5_6;
 pub mod f5_7;
 pub mod f5_8;
-pub mod f5_11;
 pub mod f5_9;
 pub mod setup;
