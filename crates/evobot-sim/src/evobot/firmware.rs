@@ -119,6 +119,14 @@ impl MotorParams {
         Ok(())
     }
 
+    /// The lag's decay `exp(-dt / tau)` over `dt` seconds (0 without a
+    /// lag, where [`Motor::advance`] does not use it).
+    #[inline]
+    pub(crate) fn decay(&self, dt: f64) -> f64 {
+        let tau = self.time_constant_ms / 1000.0;
+        if tau <= 0.0 { 0.0 } else { (-dt / tau).exp() }
+    }
+
     /// The speed (mm/s) the motor settles at under PWM `duty` in
     /// `[-1, 1]` (clamped), with unit gain.
     pub fn steady_speed(&self, duty: f64) -> f64 {
@@ -178,13 +186,25 @@ impl Motor {
     /// its surface travelled (mm), by the exact solution of the first-order
     /// lag `v' = (v_inf - v) / tau`.
     pub fn advance(&mut self, params: &MotorParams, duty: f64, dt: f64) -> f64 {
+        self.advance_decayed(params, duty, dt, params.decay(dt))
+    }
+
+    /// [`Motor::advance`] given `decay = params.decay(dt)` (two motors
+    /// with the same time constant share one `exp` per interval).
+    #[inline]
+    pub(crate) fn advance_decayed(
+        &mut self,
+        params: &MotorParams,
+        duty: f64,
+        dt: f64,
+        decay: f64,
+    ) -> f64 {
         let target = params.steady_speed(duty) * self.gain;
         let tau = params.time_constant_ms / 1000.0;
         if tau <= 0.0 {
             self.speed = target;
             return target * dt;
         }
-        let decay = (-dt / tau).exp();
         let travel = target * dt + (self.speed - target) * tau * (1.0 - decay);
         self.speed = target + (self.speed - target) * decay;
         travel
@@ -370,7 +390,7 @@ impl SpeedLoop {
 /// assert_eq!(encoder_counts(-0.01, 10.6), -1);
 /// ```
 pub fn encoder_counts(travel_mm: f64, counts_per_mm: f64) -> i32 {
-    let c = (travel_mm * counts_per_mm).floor();
+    let c = super::exact::floor(travel_mm * counts_per_mm);
     if c.is_finite() {
         // Wrap like a 32-bit counter (the i64 holds any count a finite run
         // can reach; the final cast keeps the low 32 bits).

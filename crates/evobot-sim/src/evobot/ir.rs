@@ -167,13 +167,62 @@ impl IrParams {
     /// assert_eq!(p.read(900.0, &mut rng), -1);
     /// ```
     pub fn read<R: Rng + ?Sized>(&self, d: f64, rng: &mut R) -> i32 {
+        let z = self.draw_noise(rng);
+        self.read_noisy(d, z)
+    }
+
+    /// The standard normal draw one [`IrParams::read`] takes (none, and
+    /// 0, when `noise_sd` is 0).
+    #[inline]
+    pub(crate) fn draw_noise<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+        if self.noise_sd > 0.0 {
+            StandardNormal.sample(rng)
+        } else {
+            0.0
+        }
+    }
+
+    /// [`IrParams::read`] with its draw `z` ([`IrParams::draw_noise`])
+    /// already taken: the same reading, bit for bit.
+    #[inline]
+    pub(crate) fn read_noisy(&self, d: f64, z: f64) -> i32 {
         let mut x = self.normalised(d);
         if self.noise_sd > 0.0 {
-            let z: f64 = StandardNormal.sample(rng);
             x += self.noise_sd * z;
         }
         // The ADC cannot read outside [0, 1] of its reference.
         ir_mm(x.clamp(0.0, 1.0))
+    }
+
+    /// A distance (mm) at and beyond which the reading with draw `z` is
+    /// surely `-1` (nothing in range), or infinity if there is none: a
+    /// ray cast need not look further, since any surface beyond, or none
+    /// at all, gives the same reading.
+    ///
+    /// The reading is `-1` when `170 / d + noise_sd z <= 0.24`, that is
+    /// for `d >= 170 / (0.24 - noise_sd z)` (beyond the fold distance,
+    /// where `170 / d` holds); the bound is pushed out by a relative
+    /// `1e-9` (and `1e-9` mm), far above the rounding of the reading's own
+    /// arithmetic (`1e-16` relative), so that a reading at the bound, or
+    /// beyond it, is `-1` whatever the rounding (tests below).
+    pub(crate) fn blind_beyond(&self, z: f64) -> f64 {
+        let noise = if self.noise_sd > 0.0 {
+            self.noise_sd * z
+        } else {
+            0.0
+        };
+        let room = IR_MIN_READING - noise;
+        // (NaN noise, or noise that can lift any surface above the cut:
+        // no bound.)
+        if room.is_nan() || room <= 1e-6 {
+            return f64::INFINITY;
+        }
+        let d = IR_SCALE_MM / room * (1.0 + 1e-9) + 1e-9;
+        if d >= self.near_fold_mm && d.is_finite() {
+            d
+        } else {
+            f64::INFINITY
+        }
     }
 
     /// The true distances (mm) from the left, centre and right sensors to
@@ -218,6 +267,51 @@ mod tests {
         // Nearer than the fold the reading grows again, then vanishes.
         assert!(p.read(100.0, &mut rng) > 170);
         assert_eq!(p.read(10.0, &mut rng), -1);
+    }
+
+    #[test]
+    fn blind_distance_is_where_readings_vanish() {
+        let p = IrParams::default();
+        let mut rng = Seed::root(3).rng();
+        for _ in 0..2000 {
+            let z = p.draw_noise(&mut rng);
+            let d = p.blind_beyond(z);
+            assert!(d > 600.0 && d < 900.0, "{d}");
+            assert_eq!(p.read_noisy(d, z), IR_NONE);
+            assert_eq!(p.read_noisy(f64::INFINITY, z), IR_NONE);
+            // Just short of the bound (by more than its margin) the
+            // surface is seen: the bound is tight.
+            assert_ne!(p.read_noisy(d * (1.0 - 1e-6), z), IR_NONE);
+        }
+        // Noise-free: the firmware's own cut, 170 / 0.24 mm.
+        let quiet = IrParams { noise_sd: 0.0, ..p };
+        assert!((quiet.blind_beyond(0.0) - 170.0 / 0.24).abs() < 1e-5);
+        // Noise so large that any surface may read: no bound.
+        assert_eq!(p.blind_beyond(40.0), f64::INFINITY);
+    }
+
+    proptest::proptest! {
+        /// Beyond the blind distance every surface (and none) reads `-1`,
+        /// and a reading split into its draw and its conversion is the
+        /// reading.
+        #[test]
+        fn nothing_is_seen_beyond_the_blind_distance(
+            z in -8.0f64..8.0,
+            extra in 0.0f64..5000.0,
+            d in 0.0f64..2000.0,
+            sd in 0.0f64..0.05,
+            seed in 0u64..1000,
+        ) {
+            let p = IrParams { noise_sd: sd, ..IrParams::default() };
+            let b = p.blind_beyond(z);
+            if b.is_finite() {
+                proptest::prop_assert_eq!(p.read_noisy(b + extra, z), IR_NONE);
+            }
+            let mut r1 = Seed::root(seed).rng();
+            let mut r2 = r1.clone();
+            let zz = p.draw_noise(&mut r2);
+            proptest::prop_assert_eq!(p.read(d, &mut r1), p.read_noisy(d, zz));
+        }
     }
 
     #[test]

@@ -104,6 +104,30 @@ pub fn integrate(pose: Pose, v_right: f64, v_left: f64, wheelbase: f64, dt: f64)
     }
 }
 
+/// [`integrate`], also returning the mid-step heading `theta + w dt / 2`
+/// and its `sin_cos`, which the swarm's optical flow reuses when its own
+/// mid-step heading comes out the same (one `sincos` fewer per step).
+#[inline]
+pub(crate) fn integrate_with_mid(
+    pose: Pose,
+    v_right: f64,
+    v_left: f64,
+    wheelbase: f64,
+    dt: f64,
+) -> (Pose, f64, (f64, f64)) {
+    let (v, w) = body_velocity(v_right, v_left, wheelbase);
+    let half = w * dt / 2.0;
+    let chord = v * dt * sinc(half);
+    let mid = pose.theta + half;
+    let (s, c) = mid.sin_cos();
+    let end = Pose {
+        x: pose.x + chord * c,
+        y: pose.y + chord * s,
+        theta: pose.theta + w * dt,
+    };
+    (end, mid, (s, c))
+}
+
 /// `angle` wrapped to `[-pi, pi]`.
 ///
 /// ```
@@ -148,6 +172,16 @@ mod tests {
         assert!((p.x - r * th.sin()).abs() < 1e-9);
         assert!((p.y - r * (1.0 - th.cos())).abs() < 1e-9);
         assert!((p.theta - th).abs() < 1e-12);
+    }
+
+    #[test]
+    fn integrate_with_mid_is_integrate() {
+        for (vr, vl) in [(120.0, 80.0), (100.0, 100.0), (-49.0, 49.0), (0.0, 0.0)] {
+            let p = Pose::new(10.0, -3.0, 0.7);
+            let (end, mid, (s, c)) = integrate_with_mid(p, vr, vl, 98.0, 0.05);
+            assert_eq!(end, integrate(p, vr, vl, 98.0, 0.05));
+            assert_eq!((s, c), mid.sin_cos());
+        }
     }
 
     #[test]

@@ -43,6 +43,7 @@
 //! ```
 
 pub mod arena;
+pub(crate) mod exact;
 pub mod firmware;
 pub mod ir;
 pub mod kinematics;

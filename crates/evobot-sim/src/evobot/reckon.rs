@@ -33,6 +33,7 @@
 //! out) and the absolute IMU yaw (the packet prints `imu_data.ypr[0]`, not
 //! the offset-corrected `IMU_YAW()`) alone.
 
+use super::exact::floor;
 use super::firmware::{LEFT, RIGHT};
 use super::kinematics::{Pose, wrap_angle, wrap_degrees};
 use rand::Rng;
@@ -385,7 +386,7 @@ impl Reckon {
                 let before = self.px[side][axis];
                 let after = before + motion[side][axis] * flow.px_per_mm[side];
                 self.px[side][axis] = after;
-                let c = after.floor() - before.floor();
+                let c = floor(after) - floor(before);
                 counts[side][axis] = if c.is_finite() { c } else { 0.0 };
                 moved |= counts[side][axis] != 0.0;
             }

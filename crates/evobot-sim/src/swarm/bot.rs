@@ -20,9 +20,11 @@
 
 use super::params::SwarmParams;
 use super::sensors::{Clock, SwarmReading, gauss};
+use super::world::each3;
 use crate::evobot::Readings;
+use crate::evobot::exact::floor;
 use crate::evobot::firmware::{LEFT, Motor, RIGHT, SpeedLoop, encoder_counts};
-use crate::evobot::kinematics::{Pose, integrate};
+use crate::evobot::kinematics::{Pose, integrate_with_mid};
 use crate::evobot::power::{Battery, read_current_ma};
 use crate::evobot::reckon::Reckon;
 use rl_core::seed::RlRng;
@@ -65,6 +67,10 @@ pub(crate) struct Bot {
     pub last_packet_world_ms: f64,
     pub ir: [i32; 3],
     pub packet: Option<SwarmReading>,
+    /// The last proposal's mid-step heading and its `sin_cos` (for
+    /// [`Bot::commit`]).
+    pub mid_theta: f64,
+    pub mid_sin_cos: (f64, f64),
 }
 
 impl Bot {
@@ -90,6 +96,8 @@ impl Bot {
             last_packet_world_ms: world_ms,
             ir: [crate::evobot::ir::IR_NONE; 3],
             packet: None,
+            mid_theta: f64::NAN,
+            mid_sin_cos: (0.0, 1.0),
             rng,
         }
     }
@@ -108,8 +116,20 @@ impl Bot {
             return;
         }
         let duty = [self.speed_loop.duty(LEFT), self.speed_loop.duty(RIGHT)];
+        let m = &params.robot.motors;
+        // One `exp` for both motors when their lags are equal (the
+        // default): the same value `advance` would compute for each.
+        let d_left = m[LEFT].decay(h);
+        let decay = [
+            d_left,
+            if m[RIGHT].time_constant_ms == m[LEFT].time_constant_ms {
+                d_left
+            } else {
+                m[RIGHT].decay(h)
+            },
+        ];
         for side in [LEFT, RIGHT] {
-            let t = self.motors[side].advance(&params.robot.motors[side], duty[side], h);
+            let t = self.motors[side].advance_decayed(&m[side], duty[side], h, decay[side]);
             self.wheel_travel_mm[side] += t;
             travel[side] += t;
         }
@@ -144,7 +164,7 @@ impl Bot {
         self.driven = false;
         // Speed-loop ticks fall on multiples of the period of the robot's
         // own clock (`RtosTimer` started at boot).
-        let mut k = (local0 / period).floor() + 1.0;
+        let mut k = floor(local0 / period) + 1.0;
         while k * period <= local1 {
             let tick = self.clock.world_ms(k * period).clamp(at, t1_ms);
             self.run_motors(params, (tick - at) / 1000.0, &mut travel);
@@ -177,8 +197,12 @@ impl Bot {
         }
         let dt = dt_ms / 1000.0;
         let (v_right, v_left) = (ground[RIGHT] / dt, ground[LEFT] / dt);
+        let (target, mid, mid_sin_cos) =
+            integrate_with_mid(pose, v_right, v_left, params.robot.wheelbase_mm, dt);
+        self.mid_theta = mid;
+        self.mid_sin_cos = mid_sin_cos;
         Proposal {
-            target: integrate(pose, v_right, v_left, params.robot.wheelbase_mm, dt),
+            target,
             reach_mm: ((ground[RIGHT] + ground[LEFT]) / 2.0).abs(),
         }
     }
@@ -189,7 +213,14 @@ impl Bot {
     pub fn commit(&mut self, params: &SwarmParams, old: Pose, new: Pose, blocked: bool) {
         self.blocked = blocked;
         let dtheta = new.theta - old.theta;
-        let (s, c) = (old.theta + dtheta / 2.0).sin_cos();
+        let mid = old.theta + dtheta / 2.0;
+        // The arc's own mid-step heading is often the same double: then
+        // its sine and cosine are already known (bit for bit).
+        let (s, c) = if mid.to_bits() == self.mid_theta.to_bits() {
+            self.mid_sin_cos
+        } else {
+            mid.sin_cos()
+        };
         let (ex, ey) = (new.x - old.x, new.y - old.y);
         let forward = ex * c + ey * s;
         let left = -ex * s + ey * c;
@@ -202,15 +233,21 @@ impl Bot {
         self.clock.local_ms(t1_ms) >= self.next_packet_local_ms
     }
 
-    /// The IR readings for true distances `d` (mm), with the firmware's
-    /// conversion and the sensor noise.
-    pub fn read_ir(&mut self, params: &SwarmParams, d: [f64; 3]) {
+    /// The IR readings, with the firmware's conversion and the sensor
+    /// noise, for the true distances (mm) that `cast` returns. `cast` gets
+    /// each ray's blind distance ([`IrParams::blind_beyond`](crate::evobot::ir::IrParams::blind_beyond)
+    /// for the noise drawn first): it may stop looking there and return
+    /// any distance at or beyond it, which reads `-1` as the true one
+    /// does. The draws are those of three `IrParams::read` calls in
+    /// order, so the readings are the same, bit for bit.
+    pub fn read_ir(&mut self, params: &SwarmParams, cast: impl FnOnce([f64; 3]) -> [f64; 3]) {
         let ir = params.robot.ir;
-        self.ir = [
-            ir.read(d[0], &mut self.rng),
-            ir.read(d[1], &mut self.rng),
-            ir.read(d[2], &mut self.rng),
-        ];
+        let z0 = ir.draw_noise(&mut self.rng);
+        let z1 = ir.draw_noise(&mut self.rng);
+        let z2 = ir.draw_noise(&mut self.rng);
+        let z = [z0, z1, z2];
+        let d = cast(each3(|k| ir.blind_beyond(z[k])));
+        self.ir = each3(|k| ir.read_noisy(d[k], z[k]));
     }
 
     /// The sensor packet at the end of a step (after [`Bot::read_ir`]),
@@ -219,7 +256,7 @@ impl Bot {
     pub fn packet(&mut self, params: &SwarmParams, robot: usize, pose: Pose, t1_ms: f64) {
         let p = &params.robot;
         let local = self.clock.local_ms(t1_ms);
-        let time_ms = local.max(0.0).floor() as u64;
+        let time_ms = floor(local.max(0.0)) as u64;
         let duty = [self.speed_loop.duty(LEFT), self.speed_loop.duty(RIGHT)];
         let current = p.power.current_ma(duty[LEFT], duty[RIGHT]);
         let current_ma = read_current_ma(&p.power, current, &mut self.rng);

@@ -220,10 +220,16 @@ impl Resolver {
     }
 }
 
+/// Neighbours whose bodies a robot's turn keeps on the stack; more (huge
+/// steps, huge cells) spill to the heap.
+const STACK_NEAR: usize = 64;
+
 /// Settles one group's members in robot order (the serial loop's order).
 fn settle_group(scene: &Scene<'_>, group: &[u32], snapshot: &[Vec2], members: &mut [Item]) {
     let r = scene.radius;
     let two_r2 = (2.0 * r) * (2.0 * r);
+    let mut buf = [Vec2::new(0.0, 0.0); STACK_NEAR];
+    let mut spill: Vec<Vec2> = Vec::new();
     for k in 0..members.len() {
         let (done, rest) = members.split_at_mut(k);
         let me = &mut rest[0];
@@ -237,15 +243,28 @@ fn settle_group(scene: &Scene<'_>, group: &[u32], snapshot: &[Vec2], members: &m
             }
             snapshot[j]
         };
-        let fits = |c: Vec2| {
-            if !scene.space.body_is_free(scene.arena, c, r) {
-                return false;
+        // Every other body in the grid block, as it stands at i's turn,
+        // gathered once (in the grid's order) for the tests below.
+        let mut n = 0;
+        spill.clear();
+        scene.grid.for_each_near(scene.starts[i], |j| {
+            if j != i {
+                let b = body(j);
+                if n < STACK_NEAR {
+                    buf[n] = b;
+                } else {
+                    if spill.is_empty() {
+                        spill.extend_from_slice(&buf);
+                    }
+                    spill.push(b);
+                }
+                n += 1;
             }
-            let mut ok = true;
-            scene.grid.for_each_near(scene.starts[i], |j| {
-                ok &= j == i || dist2(c, body(j)) >= two_r2;
-            });
-            ok
+        });
+        let near: &[Vec2] = if n <= STACK_NEAR { &buf[..n] } else { &spill };
+        let fits = |c: Vec2| {
+            scene.space.body_is_free(scene.arena, c, r)
+                && near.iter().all(|&b| dist2(c, b) >= two_r2)
         };
         let old = scene.poses[i];
         let q = scene.proposals[i];
@@ -260,11 +279,9 @@ fn settle_group(scene: &Scene<'_>, group: &[u32], snapshot: &[Vec2], members: &m
             let a = centre(old);
             let u = Vec2::new(q.target.x - old.x, q.target.y - old.y);
             let mut f = wall_fraction(a, u, r, scene.arena.width(), scene.arena.height());
-            scene.grid.for_each_near(scene.starts[i], |j| {
-                if j != i {
-                    f = f.min(disc_fraction(a, u, body(j), 2.0 * r));
-                }
-            });
+            for &b in near {
+                f = f.min(disc_fraction(a, u, b, 2.0 * r));
+            }
             let len = (u.x * u.x + u.y * u.y).sqrt();
             let mut f = (f * (1.0 - 1e-9) - CONTACT_MARGIN_MM / len.max(1e-300)).max(0.0);
             if f > 0.0 && !fits(a.along(u, f)) {

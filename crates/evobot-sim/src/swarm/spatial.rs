@@ -32,7 +32,12 @@ pub struct Grid {
     inv: f64,
     nx: usize,
     ny: usize,
-    /// `start[c]..start[c + 1]` indexes `items` for cell `c`.
+    /// Cells per stored row: `nx` plus [`PAD`] empty cells on each side.
+    stride: usize,
+    /// `start[c]..start[c + 1]` indexes `items` for stored cell `c`. The
+    /// stored grid has a border of [`PAD`] empty cells around the `nx` x
+    /// `ny` real ones, so that a query near (or, for a ray's walk, just
+    /// past) the edge reads empty cells instead of clipping its ranges.
     start: Vec<u32>,
     items: Vec<u32>,
     /// The centres in `items` order (cell by cell, row by row): a query
@@ -49,6 +54,10 @@ pub struct Grid {
 const CELLS_PER_ROBOT: usize = 4;
 /// Cells allowed whatever the robot count.
 const MIN_CELLS: usize = 64;
+/// Empty border cells stored on each side: a ray's walk stops once it is
+/// more than one cell outside the grid, before it reads the cells one
+/// further out (see `Grid::walk`), so it never reads past two.
+const PAD: usize = 2;
 
 impl Grid {
     /// The cell side, mm.
@@ -76,7 +85,8 @@ impl Grid {
         self.inv = 1.0 / cell;
         self.nx = nx;
         self.ny = ny;
-        let cells = nx * ny;
+        self.stride = nx + 2 * PAD;
+        let cells = self.stride * (ny + 2 * PAD);
         self.start.clear();
         self.start.resize(cells + 1, 0);
         self.cell_of.clear();
@@ -86,14 +96,17 @@ impl Grid {
             self.cell_of.push(k as u32);
             self.start[k + 1] += 1;
         }
-        for k in 0..cells {
-            self.start[k + 1] += self.start[k];
+        // The running sum in a register: `start[k + 1] += start[k]` would
+        // chain every cell through a store and a reload.
+        let mut total = 0u32;
+        for s in &mut self.start[1..] {
+            total += *s;
+            *s = total;
         }
-        self.items.clear();
+        // Every slot is written below (the counts add up to `n`): no
+        // clearing, only a resize when the swarm's size changed.
         self.items.resize(n, 0);
-        self.xs.clear();
         self.xs.resize(n, 0.0);
-        self.ys.clear();
         self.ys.resize(n, 0.0);
         // Fill each cell's slots in robot order: the layout is a pure
         // function of the centres.
@@ -109,21 +122,31 @@ impl Grid {
         }
     }
 
+    /// The stored index of cell `(cx, cy)`, which may lie up to [`PAD`]
+    /// cells outside the grid (those cells are empty).
+    #[inline]
+    fn stored(&self, cx: isize, cy: isize) -> usize {
+        let p = PAD as isize;
+        debug_assert!(cx >= -p && cy >= -p);
+        debug_assert!(cx < self.nx as isize + p && cy < self.ny as isize + p);
+        (cy + p) as usize * self.stride + (cx + p) as usize
+    }
+
     /// The slots (indices into `items`, `xs`, `ys`) of the cells `x0..=x1`
-    /// of row `y`, clipped to the grid: consecutive cells of a row are
-    /// consecutive in the counting-sorted arrays.
+    /// of row `y` (`x0 <= x1`, at most [`PAD`] cells outside the grid):
+    /// consecutive cells of a row are consecutive in the counting-sorted
+    /// arrays, and cells outside the grid are empty.
     #[inline]
     fn row_slots(&self, y: isize, x0: isize, x1: isize) -> std::ops::Range<usize> {
-        if y < 0 || y as usize >= self.ny {
-            return 0..0;
-        }
-        let x0 = x0.max(0) as usize;
-        let x1 = x1.min(self.nx as isize - 1);
-        if x1 < x0 as isize {
-            return 0..0;
-        }
-        let row = y as usize * self.nx;
-        self.start[row + x0] as usize..self.start[row + x1 as usize + 1] as usize
+        let k = self.stored(x0, y);
+        let k1 = k + (x1 - x0) as usize + 1;
+        self.start[k] as usize..self.start[k1] as usize
+    }
+
+    /// The slots of the single stored cell `k`.
+    #[inline]
+    fn cell_slots(&self, k: usize) -> std::ops::Range<usize> {
+        self.start[k] as usize..self.start[k + 1] as usize
     }
 
     /// The cell coordinates of `p`, clamped to the grid.
@@ -132,15 +155,18 @@ impl Grid {
         // `max` first, then the cast's truncation: the floor of every
         // non-negative value, 0 for negative ones and NaN (as
         // `floor().max(0.0)` gives) without a call to libm's `floor`.
-        let cx = ((p.x * self.inv).max(0.0) as usize).min(self.nx - 1);
-        let cy = ((p.y * self.inv).max(0.0) as usize).min(self.ny - 1);
+        // Through `i64` (one instruction and a saturation check, where
+        // `as usize` needs more): the same cell, since a value beyond
+        // `i64::MAX` saturates there and is clamped to the last cell too.
+        let cx = ((p.x * self.inv).max(0.0) as i64 as usize).min(self.nx - 1);
+        let cy = ((p.y * self.inv).max(0.0) as i64 as usize).min(self.ny - 1);
         (cx, cy)
     }
 
     #[inline]
     fn cell_index(&self, p: Vec2) -> usize {
         let (cx, cy) = self.cell_xy(p);
-        cy * self.nx + cx
+        self.stored(cx as isize, cy as isize)
     }
 
     /// The robots whose centres lie in cell `(cx, cy)`; empty outside the
@@ -150,8 +176,7 @@ impl Grid {
         if cx < 0 || cy < 0 || cx as usize >= self.nx || cy as usize >= self.ny {
             return &[];
         }
-        let k = cy as usize * self.nx + cx as usize;
-        &self.items[self.start[k] as usize..self.start[k + 1] as usize]
+        &self.items[self.cell_slots(self.stored(cx, cy))]
     }
 
     /// Calls `f` with every robot in the 3 x 3 cells around `p`'s cell.
@@ -209,12 +234,12 @@ impl Grid {
         }
         debug_assert_eq!(centres.len(), self.items.len());
         let r2 = radius * radius;
-        let (cx, cy) = self.cell_xy(origin);
-        let (cx, cy) = (cx as isize, cy as isize);
+        let from = self.walk_start(origin, radius);
+        let (cx, cy) = (from.cx, from.cy);
         for y in cy - 1..=cy + 1 {
             best = self.test_slots(self.row_slots(y, cx - 1, cx + 1), r2, origin, d, skip, best);
         }
-        self.walk(radius, r2, origin, d, skip, best, max_t)
+        self.walk(&from, r2, origin, d, skip, best, max_t)
     }
 
     /// [`Grid::cast`] for several rays from one `origin` at once: the
@@ -251,8 +276,8 @@ impl Grid {
         }
         debug_assert_eq!(centres.len(), self.items.len());
         let r2 = radius * radius;
-        let (cx, cy) = self.cell_xy(origin);
-        let (cx, cy) = (cx as isize, cy as isize);
+        let from = self.walk_start(origin, radius);
+        let (cx, cy) = (from.cx, from.cy);
         for y in cy - 1..=cy + 1 {
             for s in self.row_slots(y, cx - 1, cx + 1) {
                 if self.items[s] as usize == skip {
@@ -272,7 +297,7 @@ impl Grid {
             if max_t[k].is_nan() || max_t[k] <= 0.0 {
                 continue;
             }
-            out[k] = self.walk(radius, r2, origin, *d, skip, best[k], max_t[k]);
+            out[k] = self.walk(&from, r2, origin, *d, skip, best[k], max_t[k]);
         }
         out
     }
@@ -304,7 +329,7 @@ impl Grid {
     #[allow(clippy::too_many_arguments)]
     fn walk(
         &self,
-        radius: f64,
+        from: &WalkStart,
         r2: f64,
         origin: Vec2,
         d: Vec2,
@@ -312,27 +337,11 @@ impl Grid {
         mut best: f64,
         max_t: f64,
     ) -> f64 {
-        // Every cell of the 3 x 3 blocks around the cells crossed so far
-        // has been tested, so every disc whose centre lies within one cell
-        // side (L-infinity) of the ray's stretch up to `t_exit`. A disc
-        // first met at `t <= t_exit + slack` has its centre within `radius`
-        // of a point at most `slack` beyond that stretch: with `slack =
-        // cell - radius` it has been tested, and the walk can stop once the
-        // best hit (or the ray's end) lies within `slack` past the exit of
-        // the cell it is in. (1e-6 mm covers rounding.)
-        let slack = (self.cell - radius - 1e-6).max(0.0);
-        // From inside the grid the first cell's exit is at `t >= 0`: a hit
-        // (or an end) within `slack` needs no walk at all (bodies in
-        // contact, a wall ahead).
-        let inside = origin.x >= 0.0
-            && origin.y >= 0.0
-            && origin.x <= self.nx as f64 * self.cell
-            && origin.y <= self.ny as f64 * self.cell;
-        if inside && best.min(max_t) <= slack {
+        if from.inside && best.min(max_t) <= from.slack {
             return best;
         }
-        let (cx, cy) = self.cell_xy(origin);
-        let (mut cx, mut cy) = (cx as isize, cy as isize);
+        let slack = from.slack;
+        let (mut cx, mut cy) = (from.cx, from.cy);
         let step_x: isize = if d.x > 0.0 { 1 } else { -1 };
         let step_y: isize = if d.y > 0.0 { 1 } else { -1 };
         let next_edge = |c: isize, step: isize| (c + isize::from(step > 0)) as f64 * self.cell;
@@ -366,16 +375,28 @@ impl Grid {
             if best.min(max_t) <= t_exit + slack {
                 break;
             }
+            // More than a cell outside the grid (whose discs all have
+            // their centres inside it) nothing further is in reach. The
+            // check comes before the cells are read: those it reads lie
+            // at most two cells outside, within the stored border.
             if t_max_x < t_max_y {
                 cx += step_x;
                 t_max_x += t_delta_x;
-                let x = cx + step_x;
-                for y in cy - 1..=cy + 1 {
-                    best = self.test_slots(self.row_slots(y, x, x), r2, origin, d, skip, best);
+                if cx < -1 || cx > nx {
+                    break;
+                }
+                // The column of 3 cells now in reach, one stored row apart.
+                let k = self.stored(cx + step_x, cy - 1);
+                for row in 0..3 {
+                    let slots = self.cell_slots(k + row * self.stride);
+                    best = self.test_slots(slots, r2, origin, d, skip, best);
                 }
             } else {
                 cy += step_y;
                 t_max_y += t_delta_y;
+                if cy < -1 || cy > ny {
+                    break;
+                }
                 best = self.test_slots(
                     self.row_slots(cy + step_y, cx - 1, cx + 1),
                     r2,
@@ -385,12 +406,47 @@ impl Grid {
                     best,
                 );
             }
-            // Left the grid by more than a cell: nothing further is in reach.
-            if cx < -1 || cy < -1 || cx > nx || cy > ny {
-                break;
-            }
         }
         best
+    }
+}
+
+/// What every ray from one origin shares at the start of its walk.
+struct WalkStart {
+    /// The origin's cell (clamped to the grid).
+    cx: isize,
+    cy: isize,
+    /// Whether the origin lies inside the grid.
+    inside: bool,
+    /// How far past the exit of the current cell the walk may stop.
+    slack: f64,
+}
+
+impl Grid {
+    /// The walk's start for rays from `origin` among discs of `radius`.
+    ///
+    /// Every cell of the 3 x 3 blocks around the cells crossed so far has
+    /// been tested, so every disc whose centre lies within one cell side
+    /// (L-infinity) of the ray's stretch up to `t_exit`. A disc first met
+    /// at `t <= t_exit + slack` has its centre within `radius` of a point
+    /// at most `slack` beyond that stretch: with `slack = cell - radius`
+    /// it has been tested, and the walk can stop once the best hit (or the
+    /// ray's end) lies within `slack` past the exit of the cell it is in.
+    /// (1e-6 mm covers rounding.) From inside the grid the first cell's
+    /// exit is at `t >= 0`: a hit (or an end) within `slack` needs no walk
+    /// at all (bodies in contact, a wall ahead).
+    #[inline]
+    fn walk_start(&self, origin: Vec2, radius: f64) -> WalkStart {
+        let (cx, cy) = self.cell_xy(origin);
+        WalkStart {
+            cx: cx as isize,
+            cy: cy as isize,
+            inside: origin.x >= 0.0
+                && origin.y >= 0.0
+                && origin.x <= self.nx as f64 * self.cell
+                && origin.y <= self.ny as f64 * self.cell,
+            slack: (self.cell - radius - 1e-6).max(0.0),
+        }
     }
 }
 
@@ -408,6 +464,13 @@ fn ray_disc(origin: Vec2, d: Vec2, c: Vec2, r2: f64) -> Option<f64> {
 fn ray_disc_parts(b: f64, cc: f64) -> Option<f64> {
     if cc <= 0.0 {
         return Some(0.0);
+    }
+    // From outside, a disc whose centre is not ahead (`b >= 0`) has both
+    // roots at `t = -b -+ sqrt(disc) <= 0`, and `t = 0` only for `b = 0,
+    // disc = 0`, which `cc > 0` rules out: no hit, as the arithmetic
+    // below would find, without its square root.
+    if b >= 0.0 {
+        return None;
     }
     let disc = b * b - cc;
     if disc < 0.0 {
@@ -441,12 +504,23 @@ mod tests {
         ] {
             let mut g = Grid::default();
             g.rebuild(&centres, 2000.0, 1500.0, cell);
-            for k in 0..500 {
-                let o = Vec2::new(rng.random::<f64>() * 2000.0, rng.random::<f64>() * 1500.0);
+            for k in 0..700 {
+                // The last 200 rays start anywhere up to 600 mm outside the
+                // grid and run far past its edges (the walk's stop outside
+                // the grid and its stored border).
+                let (o, max_t) = if k < 500 {
+                    let o = Vec2::new(rng.random::<f64>() * 2000.0, rng.random::<f64>() * 1500.0);
+                    (o, 800.0f64)
+                } else {
+                    let o = Vec2::new(
+                        rng.random::<f64>() * 3200.0 - 600.0,
+                        rng.random::<f64>() * 2700.0 - 600.0,
+                    );
+                    (o, 4000.0f64)
+                };
                 let a = rng.random::<f64>() * std::f64::consts::TAU;
                 let d = Vec2::from_angle(a);
                 let skip = k % 300;
-                let max_t: f64 = 800.0;
                 let mut want = max_t;
                 for (j, c) in centres.iter().enumerate() {
                     if j == skip {
@@ -463,6 +537,65 @@ mod tests {
                 let got = g.cast(&centres, r, o, d, skip, max_t);
                 assert_eq!(got, want, "cell {cell}, ray {k}");
             }
+        }
+    }
+
+    /// Rays just outside the grid's edges, running along them, still see
+    /// the discs that bulge over the edge (the walk stops only once it is
+    /// more than a cell outside).
+    #[test]
+    fn rays_along_the_edges_outside_match_brute_force() {
+        let mut rng = Seed::root(6).rng();
+        let (w, h, r) = (1200.0, 1000.0, 60.0);
+        // Discs hugging all four edges, and some inside.
+        let mut centres: Vec<Vec2> = (0..60)
+            .map(|k| {
+                let u = rng.random::<f64>();
+                match k % 5 {
+                    0 => Vec2::new(u * r, rng.random::<f64>() * h),
+                    1 => Vec2::new(w - u * r, rng.random::<f64>() * h),
+                    2 => Vec2::new(rng.random::<f64>() * w, u * r),
+                    3 => Vec2::new(rng.random::<f64>() * w, h - u * r),
+                    _ => Vec2::new(rng.random::<f64>() * w, rng.random::<f64>() * h),
+                }
+            })
+            .collect();
+        centres.sort_by(|a, b| a.x.total_cmp(&b.x));
+        let mut g = Grid::default();
+        g.rebuild(&centres, w, h, 130.0);
+        let cell = g.cell();
+        for k in 0..2000 {
+            // Up to one cell outside an edge, heading along it (within
+            // 0.3 rad), or across the corner regions.
+            let off = rng.random::<f64>() * cell;
+            let along = rng.random::<f64>();
+            let tilt = rng.random::<f64>() * 0.6 - 0.3;
+            let (o, a) = match k % 4 {
+                0 => (
+                    Vec2::new(-off, along * h),
+                    std::f64::consts::FRAC_PI_2 + tilt,
+                ),
+                1 => (
+                    Vec2::new(w + off, along * h),
+                    -std::f64::consts::FRAC_PI_2 + tilt,
+                ),
+                2 => (Vec2::new(along * w, -off), tilt),
+                _ => (Vec2::new(along * w, h + off), std::f64::consts::PI + tilt),
+            };
+            let d = Vec2::from_angle(a);
+            let max_t: f64 = 3000.0;
+            let mut want = max_t;
+            for c in &centres {
+                let obstacle = crate::evobot::arena::Obstacle::Disc(crate::geometry::Circle {
+                    centre: *c,
+                    radius: r,
+                });
+                if let Some(t) = obstacle.ray_hit(o, d) {
+                    want = want.min(t);
+                }
+            }
+            let got = g.cast(&centres, r, o, d, usize::MAX, max_t);
+            assert_eq!(got, want, "ray {k} from {o:?} at {a}");
         }
     }
 

@@ -30,7 +30,11 @@
 //! gives the serial index-order loop's answer whatever the threads, so
 //! the same seed gives the same trajectories bit for bit on any number of
 //! threads (rayon's pool; tested for 1 and 2). Swarms of at most 256
-//! robots step on the calling thread (the pool's hand-over costs more).
+//! robots step on the calling thread (the pool's hand-over costs more);
+//! larger ones hand the whole step to the pool as one job, not each phase.
+//! IR rays stop at the distance beyond which the reading, for the noise
+//! already drawn, is `-1` whatever lies there (`IrParams::blind_beyond`):
+//! the readings are the same, bit for bit.
 //!
 //! **Cost.** One uniform grid (rebuilt each step, O(N)) serves the screen,
 //! the resolution and the IR rays, so a step costs O(N) for a bounded
@@ -572,15 +576,16 @@ impl Swarm {
             );
             self.grid_fresh = true;
         }
-        let d = ir_distances(
+        let (p, arena, grid, centres, pose) = (
             &self.params,
             &self.arena,
             &self.grid,
             &self.centres,
-            i,
             self.poses[i],
         );
-        self.bots[i].read_ir(&self.params, d);
+        self.bots[i].read_ir(p, |blind| {
+            ir_distances(p, arena, grid, centres, i, pose, blind)
+        });
     }
 
     /// Robot `robot`'s sensor packet now, as the firmware's `print_all`
@@ -689,14 +694,26 @@ impl Swarm {
         if self.bots.is_empty() {
             return Err(SwarmError::NoRobots);
         }
+        let sequential = self.bots.len() <= SEQUENTIAL_MAX;
+        if sequential {
+            self.advance(dt_s, true)
+        } else {
+            // The whole step as one job of the pool: called from outside
+            // it, each parallel phase would otherwise be handed over (and
+            // waited for) on its own, a sleep and a wake-up per phase.
+            rayon::scope(|_| self.advance(dt_s, false))
+        }
+    }
+
+    /// [`Swarm::step`] after its checks; `sequential` keeps every phase on
+    /// the calling thread.
+    fn advance(&mut self, dt_s: f64, sequential: bool) -> Result<(), SwarmError> {
         let p = self.params;
         let t0 = self.time_ms;
         let dt_ms = dt_s * 1000.0;
         let t1 = t0 + dt_ms;
         let r = p.robot.body_radius_mm;
         let two_r2 = (2.0 * r) * (2.0 * r);
-
-        let sequential = self.bots.len() <= SEQUENTIAL_MAX;
 
         // 1. Propose.
         let propose = |((b, &pose), out): ((&mut Bot, &Pose), &mut Proposal)| {
@@ -847,8 +864,9 @@ impl Swarm {
                 b.commit(&p, old_poses[i], poses[i], !free[i]);
                 let due = p.packet_schedule == PacketSchedule::Own && b.packet_due(t1);
                 if due || p.ir_sampling == IrSampling::EveryStep {
-                    let d = ir_distances(&p, arena, grid, centres, i, poses[i]);
-                    b.read_ir(&p, d);
+                    b.read_ir(&p, |blind| {
+                        ir_distances(&p, arena, grid, centres, i, poses[i], blind)
+                    });
                 }
                 b.packet = None;
                 if due {
@@ -875,7 +893,12 @@ impl Swarm {
 
 /// True distances (mm) from robot `i`'s left, centre and right IR sensors
 /// to the nearest wall, obstacle or other robot (infinite beyond the IR
-/// range).
+/// range), where they are nearer than the rays' `blind` distances; a ray
+/// that meets nothing nearer returns a distance at or beyond its blind
+/// one, which reads as the truth would (`Bot::read_ir`).
+///
+/// Walls and obstacles are cheap and cast in full; the blind distance
+/// only shortens the walk through the grid (the rays' costly part).
 ///
 /// Walls and obstacles are cast from each sensor's mount point exactly as
 /// the single robot does ([`IrParams::distances`](crate::evobot::ir::IrParams::distances)).
@@ -890,24 +913,32 @@ fn ir_distances(
     centres: &[Vec2],
     i: usize,
     pose: Pose,
+    blind: [f64; 3],
 ) -> [f64; 3] {
     let ir = &p.robot.ir;
     let c = centre(pose);
     let r = p.robot.body_radius_mm;
     let m = ir.mount_radius_mm;
-    let dirs = ir
-        .angles_deg
-        .map(|a| Vec2::from_angle(pose.theta + a.to_radians()));
-    let walls = [0, 1, 2].map(|k| {
+    let a = ir.angles_deg;
+    let dirs = each3(|k| Vec2::from_angle(pose.theta + a[k].to_radians()));
+    let walls = each3(|k| {
         arena
             .cast_along(c.along(dirs[k], m), dirs[k])
             .min(p.ir_range_mm)
     });
-    let robots = grid.cast_fan(centres, r, c, &dirs, i, walls.map(|w| w + m));
-    [0, 1, 2].map(|k| {
+    let reach = each3(|k| walls[k].min(blind[k]) + m);
+    let robots = grid.cast_fan(centres, r, c, &dirs, i, reach);
+    each3(|k| {
         let t = (robots[k] - m).max(0.0).min(walls[k]);
         if t >= p.ir_range_mm { f64::INFINITY } else { t }
     })
+}
+
+/// `[f(0), f(1), f(2)]`, inlined (`[T; 3]::map` goes through `try_map`,
+/// which the compiler leaves as calls on this hot path).
+#[inline(always)]
+pub(crate) fn each3<T>(mut f: impl FnMut(usize) -> T) -> [T; 3] {
+    [f(0), f(1), f(2)]
 }
 
 #[cfg(test)]
