@@ -7,6 +7,9 @@ maps, data sizes, distances and iteration counts, timed on the same machine.
   64 nodes plus one new task).
 - epoch_25x15_euclidean: one epoch of the public SOM benchmark job,
   16,000 samples x 300 features, a 25 x 15 map, Euclidean distance.
+- lookup_8x8_cosine: the node most similar to one weight vector (MiniSom's
+  `winner(x)` with cosine activation) on an 8 x 8 map of 1836-dimensional
+  nodes.
 
 Run beside the Rust benchmark:
     pip install minisom
@@ -48,6 +51,17 @@ def main() -> None:
     med, best = timed(make_kb, lambda s: s.train(inputs, 1000, random_order=True), 5)
     print(f"kb_8x8_cosine (1000 iterations): median {med * 1e3:.1f} ms, best {best * 1e3:.1f} ms "
           f"({med / 1000 * 1e6:.0f} us per iteration)")
+
+    som = make_kb()
+    target = rng.random(1836) * 2.0 - 1.0
+    calls = []
+    for _ in range(7):
+        start = time.perf_counter()
+        for _ in range(1000):
+            som.winner(target)
+        calls.append((time.perf_counter() - start) / 1000)
+    print(f"lookup_8x8_cosine (winner): median {statistics.median(calls) * 1e6:.1f} us, "
+          f"best {min(calls) * 1e6:.1f} us per call")
 
     data = rng.random((16000, 300))
     w1 = rng.random((25, 15, 300))

@@ -16,11 +16,20 @@
 //! - `epoch_25x15_euclidean/one_epoch_cutoff_1e-12`: the same with nodes
 //!   whose neighbourhood value is below 1e-12 skipped (a speed option;
 //!   MiniSom has none).
+//! - `lookup_8x8_cosine`: the node look-up of SOM-advised exploration
+//!   (Algorithm 7: the node most similar to the target's current weights,
+//!   eq. 5.1) on an 8 x 8 knowledge base of 1836-dimensional nodes:
+//!   `most_similar_node` (one dot product per node with the cached norms)
+//!   beside the naive scan of rl-core's cosine per node (`naive_scan`,
+//!   what `most_similar_node` did before); the peer times MiniSom's
+//!   `winner(x)` with cosine activation on the same map shape.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::RngExt;
 use rl_core::seed::Seed;
-use som_transfer::{Algorithm, Decay, Distance, GrowthKind, Schedule, Som, SomParams};
+use som_transfer::{
+    Algorithm, Decay, Distance, GrowthKind, KnowledgeBase, Schedule, SmallMap, Som, SomParams,
+};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -90,5 +99,29 @@ fn epoch(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, kb, epoch);
+fn lookup(c: &mut Criterion) {
+    let mut rng = Seed::root(7).child("lookup").rng();
+    let dim = 204 * 9;
+    let kb = KnowledgeBase::new(dim, 8, SomParams::author(), SmallMap::Keep, &mut rng).unwrap();
+    let target: Vec<f64> = (0..dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut g = c.benchmark_group("lookup_8x8_cosine");
+    g.bench_function("most_similar_node", |b| {
+        b.iter(|| kb.most_similar_node(black_box(&target)).unwrap())
+    });
+    g.bench_function("naive_scan", |b| {
+        b.iter(|| {
+            let som = kb.som();
+            let x = black_box(&target);
+            (0..som.len())
+                .map(|i| (i, som.similarity(i, x).unwrap()))
+                .fold(
+                    (0, f64::NEG_INFINITY),
+                    |b, (i, s)| if s > b.1 { (i, s) } else { b },
+                )
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, kb, epoch, lookup);
 criterion_main!(benches);

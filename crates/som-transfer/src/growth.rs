@@ -291,6 +291,33 @@ pub enum GrowthKind {
 }
 
 impl GrowthKind {
+    /// Whether this rule could still add a node to `som`. `false` means
+    /// the map's node count is final under this rule: square growth needs
+    /// room for the next square within [`crate::SomParams::max_nodes`],
+    /// GSOM growth room for one more node. A caller that only counts nodes
+    /// (F5.9) can stop training such a map without changing the count.
+    ///
+    /// ```
+    /// use som_transfer::{GrowthKind, Som, SomParams};
+    /// let mut p = SomParams::author();
+    /// p.max_nodes = 9;
+    /// let som = Som::from_weights(2, 2, 1, vec![1.0; 4], p)?;
+    /// assert!(GrowthKind::author_square().can_grow(&som)); // 9 fits
+    /// let som = Som::from_weights(3, 3, 1, vec![1.0; 9], p)?;
+    /// assert!(!GrowthKind::author_square().can_grow(&som)); // 16 does not
+    /// assert!(!GrowthKind::Off.can_grow(&som));
+    /// # Ok::<(), som_transfer::SomError>(())
+    /// ```
+    pub fn can_grow(&self, som: &Som) -> bool {
+        let (n, max) = (som.len(), som.params().max_nodes);
+        match self {
+            GrowthKind::Off => false,
+            // As `SquareGrowth::would_grow`: the next side is isqrt(N) + 1.
+            GrowthKind::Square(_) => (n.isqrt() + 1).pow(2) <= max,
+            GrowthKind::Gsom(_) => n < max,
+        }
+    }
+
     /// Square growth as the author's code runs it: `G_T = 0.3`, new errors 0.
     pub fn author_square() -> Self {
         GrowthKind::Square(SquareGrowth {

@@ -4,7 +4,7 @@
 
 use crate::error::{Result, SomError};
 use crate::params::SomParams;
-use crate::som::{Som, TrainReport, check_inputs};
+use crate::som::{Som, TrainReport, check_inputs, dot};
 use rl_core::seed::RlRng;
 use serde::{Deserialize, Serialize};
 
@@ -131,12 +131,18 @@ impl KnowledgeBase {
         self.tasks_added
     }
 
-    /// The node most similar (eq. 5.1) to `weights` and its cosine: the
-    /// source task of the transfer of section 5.3.2.
+    /// The node most similar (eq. 5.1) to `weights` and its cosine (ties
+    /// to the lowest index): the source task of the transfer of section
+    /// 5.3.2. One dot product per node, with the nodes' cached norms; equal
+    /// to the largest [`Som::similarity`] (rl-core's cosine) up to rounding
+    /// (a test checks 1e-12). `benches/som.rs` times it beside that naive
+    /// scan.
     pub fn most_similar_node(&self, weights: &[f64]) -> Result<(usize, f64)> {
+        check_inputs(&[weights], self.som.dim())?;
+        let nx = dot(weights, weights);
         let mut best = (0, f64::NEG_INFINITY);
         for i in 0..self.som.len() {
-            let c = self.som.similarity(i, weights)?;
+            let c = self.som.cosine_to(weights, nx, i);
             if c > best.1 {
                 best = (i, c);
             }

@@ -45,6 +45,7 @@
 
 pub mod analysis;
 pub mod error;
+mod euclidean;
 pub mod growth;
 pub mod growth_bound;
 pub mod kb;

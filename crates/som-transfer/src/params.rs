@@ -115,6 +115,15 @@ pub enum Algorithm {
     /// square, trained by [`crate::Som::train`] or
     /// [`crate::Som::train_in_order`]; elsewhere `Direct` is used.
     InputSpan,
+    /// [`Algorithm::InputSpan`] with each node's coefficients kept as a
+    /// common factor times a row, so a step scales a node's coefficients
+    /// in O(1) instead of O(N + M): about 3x faster on a 16 x 16
+    /// knowledge-base update. The map is the same up to rounding (the
+    /// rebuilt weights differ in the last bits), but not bit for bit, and
+    /// a growing map amplifies such differences: over many knowledge-base
+    /// additions the node counts can differ from `InputSpan`'s. So it is
+    /// never chosen by `Auto`; ask for it.
+    InputSpanScaled,
 }
 
 /// The hyperparameters of a map.

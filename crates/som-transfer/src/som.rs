@@ -2,6 +2,7 @@
 //! training (Algorithm 6).
 
 use crate::error::{Result, SomError};
+use crate::euclidean::EuclideanState;
 use crate::growth::Growth;
 use crate::params::{Distance, Neighbourhood, Schedule, SomParams, TieBreak};
 use rand::RngExt;
@@ -137,14 +138,6 @@ fn update_norm(w: &mut [f64], x: &[f64], c: f64) -> f64 {
         s += *wv * *wv;
     }
     s
-}
-
-/// `w += c (x - w)`.
-#[inline]
-fn update(w: &mut [f64], x: &[f64], c: f64) {
-    for (wv, xv) in w.iter_mut().zip(x) {
-        *wv += c * (xv - *wv);
-    }
 }
 
 /// The fast cosine of eq. 5.1 from a dot product and squared norms, with
@@ -410,6 +403,17 @@ impl Som {
         self.weights[j * dim..(j + 1) * dim].copy_from_slice(w);
     }
 
+    /// The cached squared norms `|w_j|^2` (crate-internal).
+    pub(crate) fn norms(&self) -> &[f64] {
+        &self.norms_sq
+    }
+
+    /// The weights, the norm cache and the dimension, for a step that keeps
+    /// the cache current itself.
+    pub(crate) fn weights_and_norms_mut(&mut self) -> (&mut [f64], &mut [f64], usize) {
+        (&mut self.weights, &mut self.norms_sq, self.dim)
+    }
+
     /// The side `s` if the nodes are exactly the square `(0..s) x (0..s)`.
     pub fn is_full_square(&self) -> Option<usize> {
         let n = self.len();
@@ -569,6 +573,14 @@ impl Som {
         }
     }
 
+    /// The cosine (eq. 5.1) of node `j` to `x` (`nx = |x|^2`) from the
+    /// cached norm, whatever the map's distance.
+    #[inline]
+    pub(crate) fn cosine_to(&self, x: &[f64], nx: f64, j: usize) -> f64 {
+        let w = self.node(j);
+        cosine_fast(x, w, dot(x, w), nx, self.norms_sq[j])
+    }
+
     pub(crate) fn winner_first(&self, x: &[f64], nx: f64) -> (usize, f64) {
         let mut best = (0, f64::NEG_INFINITY);
         for j in 0..self.len() {
@@ -662,6 +674,12 @@ impl Som {
             Plan::Random => rng.random_range(0..m),
         };
         let mut next = None;
+        // Euclidean maps score from cached norms and skip proven no-op
+        // updates (module `euclidean`); the cache starts exact.
+        let mut euclid = (p.distance == Distance::Euclidean).then(|| {
+            self.refresh_norms();
+            EuclideanState::new(inputs)
+        });
         for t in 0..iterations {
             let sigma = p.sigma_decay.at(p.sigma0, t, iterations);
             let kappa = p.kappa_decay.at(p.kappa0, t, iterations);
@@ -673,30 +691,42 @@ impl Som {
                 };
                 let x = inputs[i].as_ref();
                 if scored != Some((i, self.generation)) {
-                    scores.clear();
-                    scores.extend((0..self.len()).map(|j| self.score(x, input_norms[i], j)));
+                    match euclid.as_mut() {
+                        Some(e) => e.score_all(self, x, &mut scores),
+                        None => {
+                            scores.clear();
+                            scores
+                                .extend((0..self.len()).map(|j| self.score(x, input_norms[i], j)));
+                        }
+                    }
                 }
                 let (win, score) = select(&scores, p.tie_break, rng);
                 let err = match p.distance {
                     Distance::Cosine => 1.0 - score,
-                    Distance::Euclidean => -score,
+                    // The exact squared distance, as the direct score was.
+                    Distance::Euclidean => dist_sq(x, self.node(win)),
                 };
                 self.errors[win] += err;
                 self.coefficients(win, sigma, kappa, &mut table, &mut coefs);
                 steps += 1;
-                if steps < total {
-                    let k = draw(steps, rng);
-                    next = Some(k);
-                    self.update_and_score(
+                let k = (steps < total).then(|| draw(steps, rng));
+                next = k;
+                match (euclid.as_mut(), k) {
+                    (Some(e), k) => {
+                        let y = k.map(|k| inputs[k].as_ref());
+                        e.step(self, (x, i, input_norms[i]), &coefs, y, &mut scores);
+                    }
+                    (None, Some(k)) => self.update_and_score(
                         x,
                         &coefs,
                         inputs[k].as_ref(),
                         input_norms[k],
                         &mut scores,
-                    );
+                    ),
+                    (None, None) => self.update_only(x, &coefs),
+                }
+                if let Some(k) = k {
                     scored = Some((k, self.generation));
-                } else {
-                    self.update_only(x, &coefs);
                 }
                 if growth.after_step(self, win)? {
                     growth_events += 1;
@@ -719,25 +749,22 @@ impl Som {
         })
     }
 
-    /// Moves every node with a non-zero coefficient towards `x`.
+    /// Moves every node of a cosine map with a non-zero coefficient
+    /// towards `x`, keeping the norm cache current (Euclidean maps step in
+    /// module `euclidean`).
     fn update_only(&mut self, x: &[f64], coefs: &[f64]) {
         let dim = self.dim;
-        let cosine = self.params.distance == Distance::Cosine;
         for (j, &coef) in coefs.iter().enumerate() {
             if coef == 0.0 {
                 continue;
             }
             let w = &mut self.weights[j * dim..(j + 1) * dim];
-            if cosine {
-                self.norms_sq[j] = update_norm(w, x, coef);
-            } else {
-                update(w, x, coef);
-            }
+            self.norms_sq[j] = update_norm(w, x, coef);
         }
     }
 
-    /// [`Som::update_only`], scoring every updated node for the next input
-    /// `y` in the same pass.
+    /// [`Som::update_only`], scoring every node for the next input `y` in
+    /// the same pass.
     fn update_and_score(
         &mut self,
         x: &[f64],
@@ -748,7 +775,6 @@ impl Som {
     ) {
         let dim = self.dim;
         scores.resize(self.len(), 0.0);
-        let cosine = self.params.distance == Distance::Cosine;
         for (j, &coef) in coefs.iter().enumerate() {
             if coef == 0.0 {
                 scores[j] = self.score(y, ny, j);
@@ -756,14 +782,9 @@ impl Som {
             }
             let w = &mut self.weights[j * dim..(j + 1) * dim];
             // Two passes over one node's weights while they are in L1.
-            if cosine {
-                let nw = update_norm(w, x, coef);
-                self.norms_sq[j] = nw;
-                scores[j] = cosine_fast(y, w, dot(y, w), ny, nw);
-            } else {
-                update(w, x, coef);
-                scores[j] = -dist_sq(y, w);
-            }
+            let nw = update_norm(w, x, coef);
+            self.norms_sq[j] = nw;
+            scores[j] = cosine_fast(y, w, dot(y, w), ny, nw);
         }
     }
 

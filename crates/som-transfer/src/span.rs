@@ -27,12 +27,24 @@ struct State {
     base: Vec<f64>,
     /// `d[j m + i] = w_j . x_i`.
     d: Vec<f64>,
-    /// `coef[j (n + m) + k]`: over the `n` start nodes, then the inputs.
+    /// `scale[j] coef[j (n + m) + k]` is node `j`'s coefficient of vector
+    /// `k`: over the `n` start nodes, then the inputs. A step multiplies
+    /// all of a node's coefficients by `1 - c`, which the common factor
+    /// `scale[j]` does in O(1) instead of O(n + m) (rows are rescaled to
+    /// `scale = 1` before the factor could underflow).
     coef: Vec<f64>,
+    scale: Vec<f64>,
+    /// Whether steps use `scale` ([`Algorithm::InputSpanScaled`]) or
+    /// multiply the rows (bit for bit the original form).
+    scaled: bool,
 }
+
+/// Below this a row's common factor is folded into its coefficients.
+const SMALLEST_SCALE: f64 = 1e-150;
 
 impl State {
     fn new<I: AsRef<[f64]>>(som: &Som, inputs: &[I]) -> State {
+        let scaled = som.params().algorithm == Algorithm::InputSpanScaled;
         let (n, m) = (som.len(), inputs.len());
         let mut d = vec![0.0; n * m];
         for j in 0..n {
@@ -51,6 +63,8 @@ impl State {
             base: som.weights().to_vec(),
             d,
             coef,
+            scale: vec![1.0; n],
+            scaled,
         }
     }
 
@@ -62,10 +76,12 @@ impl State {
         for j in 0..self.n {
             w.iter_mut().for_each(|v| *v = 0.0);
             let row = &self.coef[j * b..(j + 1) * b];
+            let scale = self.scale[j];
             for (k, &a) in row.iter().enumerate() {
                 if a == 0.0 {
                     continue;
                 }
+                let a = scale * a;
                 let v = if k < self.n {
                     &self.base[k * dim..(k + 1) * dim]
                 } else {
@@ -90,7 +106,7 @@ impl Som {
         }
         match p.algorithm {
             Algorithm::Direct => false,
-            Algorithm::InputSpan => true,
+            Algorithm::InputSpan | Algorithm::InputSpanScaled => true,
             Algorithm::Auto => {
                 let (n, d) = (self.len() as f64, self.dim() as f64);
                 let m = m as f64;
@@ -185,8 +201,18 @@ impl Som {
                         *dv = a * *dv + c * gv;
                     }
                     let row = &mut st.coef[j * b..(j + 1) * b];
-                    row.iter_mut().for_each(|v| *v *= a);
-                    row[st.n + s] += c;
+                    let scale = st.scale[j] * a;
+                    if !st.scaled {
+                        row.iter_mut().for_each(|v| *v *= a);
+                        row[st.n + s] += c;
+                    } else if scale < SMALLEST_SCALE {
+                        row.iter_mut().for_each(|v| *v *= scale);
+                        row[st.n + s] += c;
+                        st.scale[j] = 1.0;
+                    } else {
+                        row[st.n + s] += c / scale;
+                        st.scale[j] = scale;
+                    }
                 }
                 steps += 1;
             }

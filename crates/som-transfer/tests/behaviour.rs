@@ -188,6 +188,18 @@ fn input_span_training_equals_direct_training() {
         };
         let (direct, rd) = run(Algorithm::Direct);
         let (span, rs) = run(Algorithm::InputSpan);
+        let (scaled, rc) = run(Algorithm::InputSpanScaled);
+        // The scaled rows change no step's arithmetic, only the rebuilt
+        // weights' rounding.
+        assert_eq!(rs.total_error, rc.total_error);
+        assert_eq!(rs.growth_events, rc.growth_events);
+        let worst = span
+            .weights()
+            .iter()
+            .zip(scaled.weights())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-12, "scaled rows: {worst:e}");
         assert_eq!(rd.growth_events, rs.growth_events);
         assert_eq!(direct.len(), span.len());
         if growth != GrowthKind::Off {
@@ -223,4 +235,94 @@ fn an_update_can_lower_an_old_tasks_best_similarity() {
     assert_eq!(report.growth_events, 0);
     let after = kb.most_similar_node(&a).unwrap().1;
     assert!(after < before, "{after} >= {before}");
+}
+
+/// MiniSom's step written plainly: winner by `|x - w|^2` (first index on
+/// ties), then every node moved by `kappa h`.
+fn plain_euclidean_training(
+    rows: usize,
+    cols: usize,
+    dim: usize,
+    w: &mut [f64],
+    data: &[Vec<f64>],
+    p: &SomParams,
+    order: &[usize],
+) {
+    let t_total = order.len();
+    for (t, &i) in order.iter().enumerate() {
+        let x = &data[i];
+        let sigma = p.sigma_decay.at(p.sigma0, t, t_total);
+        let kappa = p.kappa_decay.at(p.kappa0, t, t_total);
+        let mut best = (0, f64::INFINITY);
+        for j in 0..rows * cols {
+            let d: f64 = w[j * dim..(j + 1) * dim]
+                .iter()
+                .zip(x)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum();
+            if d < best.1 {
+                best = (j, d);
+            }
+        }
+        let (wr, wc) = ((best.0 / cols) as i64, (best.0 % cols) as i64);
+        let d2s = 2.0 * sigma * sigma;
+        let g = |k: i64| (-((k * k) as f64) / d2s).exp();
+        for j in 0..rows * cols {
+            let (r, c) = ((j / cols) as i64, (j % cols) as i64);
+            let coef = g((r - wr).abs()) * g((c - wc).abs()) * kappa;
+            for (wv, xv) in w[j * dim..(j + 1) * dim].iter_mut().zip(x) {
+                *wv += coef * (xv - *wv);
+            }
+        }
+    }
+}
+
+#[test]
+fn euclidean_training_equals_the_plain_full_update_bit_for_bit() {
+    // A narrow neighbourhood on a wide map, so most nodes get steps too
+    // small to change any bit, which the map skips; the weights must still
+    // be exactly those of the full update (the winners agree here: random
+    // data have no near-ties).
+    use rand::RngExt;
+    let mut rng = Seed::root(21).rng();
+    let (rows, cols, dim) = (12, 9, 13);
+    let data: Vec<Vec<f64>> = (0..40)
+        .map(|_| (0..dim).map(|_| rng.random_range(0.5..2.0)).collect())
+        .collect();
+    let w0: Vec<f64> = (0..rows * cols * dim)
+        .map(|_| rng.random_range(0.5..2.0))
+        .collect();
+    let p = SomParams::minisom(0.8, 0.5, 600).unwrap();
+    let order: Vec<usize> = (0..600).map(|_| rng.random_range(0..data.len())).collect();
+    let mut som = Som::from_weights(rows, cols, dim, w0.clone(), p).unwrap();
+    som.train_in_order(&data, &order, &mut Seed::root(0).rng())
+        .unwrap();
+    let mut plain = w0.clone();
+    plain_euclidean_training(rows, cols, dim, &mut plain, &data, &p, &order);
+    assert_eq!(som.weights(), &plain[..]);
+    assert_ne!(&plain[..], &w0[..]);
+}
+
+#[test]
+fn the_fast_node_look_up_equals_the_naive_scan() {
+    use rand::RngExt;
+    let mut rng = Seed::root(31).rng();
+    let dim = 57;
+    let mut kb = KnowledgeBase::new(dim, 3, short(30), SmallMap::Keep, &mut rng).unwrap();
+    for _ in 0..3 {
+        let t: Vec<f64> = (0..dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+        kb.add_task(&t, &mut rng).unwrap();
+    }
+    for _ in 0..50 {
+        let x: Vec<f64> = (0..dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let (node, cos) = kb.most_similar_node(&x).unwrap();
+        let naive: Vec<f64> = (0..kb.som().len())
+            .map(|i| kb.som().similarity(i, &x).unwrap())
+            .collect();
+        let best = naive.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        assert!((cos - best).abs() < 1e-12, "{cos} vs {best}");
+        assert!((naive[node] - best).abs() < 1e-12);
+    }
+    assert!(kb.most_similar_node(&[1.0; 3]).is_err());
+    assert!(kb.most_similar_node(&vec![f64::NAN; dim]).is_err());
 }

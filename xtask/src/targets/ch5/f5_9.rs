@@ -215,6 +215,17 @@ impl Experiment for SomScaling {
         let mut kb = KnowledgeBase::new(dim, INITIAL_SIDE, c.som, c.small_map, &mut rng)?;
         let mut nodes = Vec::with_capacity(c.additions);
         for k in 0..c.additions {
+            // Once the map can no longer grow (the 16 x 16 cap: the next
+            // square, 289, exceeds it) its node count is final, so the
+            // remaining additions are counted without training the map:
+            // the counts are those of training every addition (their draws
+            // come from their own seeds, and nothing else reads `rng`).
+            // This is what makes a capped repeat cheap: an addition at
+            // 256 nodes costs about 300 x 257 x 256 x 257 operations.
+            if !kb.som().params().growth.can_grow(kb.som()) {
+                nodes.push(kb.som().len() as u32);
+                continue;
+            }
             // The first task first, then draws with replacement
             // (`SOMscalingcode.m`: `ips={ww{1}}`, then `ww{randi(length(ww))}`).
             // Draw k is the value of its own seed modulo the pool size
