@@ -97,6 +97,8 @@ fn full_config(episodes: u32) -> AgentConfig {
         max_auxiliary: None,
         variance_rule: cluster::adaptive::VarianceRule::PublishedSqrt,
         starts: agents::DiscoveryStarts::FixedPerRun,
+        initial_weights: agents::InitialWeights::PUBLISHED,
+        auxiliary_learning: cluster::AuxiliaryLearning::Frozen,
     });
     c
 }
@@ -227,6 +229,7 @@ fn candidates(v: &Value) -> Vec<Value> {
             "All" => "OldestOnly".into(),
             "PublishedSqrt" => "Eq32".into(),
             "FixedPerRun" => "EveryEpisode".into(),
+            "Frozen" => "OffPolicy".into(),
             "None" => serde_json::json!({ "Uniform": { "capacity": 10, "batch": 2 } }),
             _ => return None,
         })

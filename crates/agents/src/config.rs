@@ -12,7 +12,7 @@
 use std::hash::Hash;
 
 use cluster::adaptive::{ClusterParams, VarianceRule};
-use cluster::discovery::{DiscoveryParams, GoalRule};
+use cluster::discovery::{AuxiliaryLearning, DiscoveryParams, GoalRule};
 use replay::{
     ExactState, HighReward, NoReplay, PrioritizedParams, PrioritizedReplay, RandomEvictionReplay,
     Replay, ReplayOrder, Sampling, StepSequenceParams, StepSequenceReplay,
@@ -510,10 +510,84 @@ pub struct DiscoveryConfig {
     /// Written only when not the thesis's reading.
     #[serde(default, skip_serializing_if = "DiscoveryStarts::is_thesis")]
     pub starts: DiscoveryStarts,
+    /// The weights every task's values start from (the primary task's and
+    /// each discovered task's). Written only when not zero.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub initial_weights: InitialWeights,
+    /// Whether the auxiliary tasks learn: Algorithm 2, or the published
+    /// code's update that never changes them
+    /// ([`AuxiliaryLearning::Frozen`], a defect kept behind this option).
+    /// Written only when not Algorithm 2's.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub auxiliary_learning: AuxiliaryLearning,
 }
 
 fn is_eq_3_2(r: &VarianceRule) -> bool {
     *r == VarianceRule::Eq32
+}
+
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
+}
+
+/// The weights a discovery run's value functions start from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub enum InitialWeights {
+    /// Every weight 0 (the thesis's runs).
+    #[default]
+    Zero,
+    /// Every weight drawn uniformly from `[low, high)`, from the run's own
+    /// stream: the published `main_final.m` draws `rand(length(S), A)` for
+    /// the primary task (line 13), the first cluster (line 15) and every
+    /// new cluster (line 35), so `[0, 1)`.
+    Uniform {
+        /// Lower bound.
+        low: f64,
+        /// Upper bound (exclusive), above `low`.
+        high: f64,
+    },
+}
+
+impl InitialWeights {
+    /// The published U(0, 1).
+    pub const PUBLISHED: InitialWeights = InitialWeights::Uniform {
+        low: 0.0,
+        high: 1.0,
+    };
+
+    /// Checks the bounds.
+    pub fn check(&self) -> Result<(), ConfigError> {
+        if let InitialWeights::Uniform { low, high } = *self
+            && !(low.is_finite() && high.is_finite() && low < high)
+        {
+            return Err(ConfigError::Inconsistent(format!(
+                "initial weights U({low}, {high}): the bounds must be finite with low < high"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Sets every weight of `q` from `rng` (`Zero`: to 0).
+    ///
+    /// ```
+    /// use agents::InitialWeights;
+    /// use rl_core::prelude::*;
+    /// let mut q = LinearQ::zeros(2, 3)?;
+    /// InitialWeights::PUBLISHED.fill(&mut q, &mut Seed::root(1).rng());
+    /// assert!(q.weights().iter().all(|&w| (0.0..1.0).contains(&w)));
+    /// # Ok::<(), rl_core::RlError>(())
+    /// ```
+    pub fn fill(&self, q: &mut LinearQ, rng: &mut rl_core::seed::RlRng) {
+        use rand::RngExt;
+        match *self {
+            InitialWeights::Zero => q.weights_mut().fill(0.0),
+            InitialWeights::Uniform { low, high } => {
+                for w in q.weights_mut() {
+                    *w = rng.random_range(low..high);
+                }
+            }
+        }
+    }
 }
 
 /// Where Algorithm 2's episodes start, and whether a start observation is
@@ -639,16 +713,19 @@ impl AgentConfig {
         }
         let discovery = match (&self.discovery, q_lambda) {
             (None, _) => None,
-            (Some(d), Some(learning)) => Some(DiscoveryParams {
-                clustering: ClusterParams::new(d.tolerance, d.seed_variance)
-                    .map_err(|e| {
-                        ConfigError::Inconsistent(format!("Algorithm 1's parameters: {e}"))
-                    })?
-                    .variance_rule(d.variance_rule),
-                learning,
-                rewards: d.rewards,
-                goal_rule: d.goal_rule,
-                max_auxiliary: d.max_auxiliary,
+            (Some(d), Some(learning)) => Some({
+                d.initial_weights.check()?;
+                DiscoveryParams {
+                    clustering: ClusterParams::new(d.tolerance, d.seed_variance)
+                        .map_err(|e| {
+                            ConfigError::Inconsistent(format!("Algorithm 1's parameters: {e}"))
+                        })?
+                        .variance_rule(d.variance_rule),
+                    learning,
+                    rewards: d.rewards,
+                    goal_rule: d.goal_rule,
+                    max_auxiliary: d.max_auxiliary,
+                }
             }),
             (Some(_), None) => {
                 return Err(ConfigError::Inconsistent(
@@ -802,6 +879,8 @@ mod tests {
                     max_auxiliary: None,
                     variance_rule: VarianceRule::Eq32,
                     starts: DiscoveryStarts::EveryEpisode,
+                    initial_weights: InitialWeights::Zero,
+                    auxiliary_learning: AuxiliaryLearning::OffPolicy,
                 })
             }),
         ];

@@ -22,7 +22,7 @@ use rl_core::time_limit::TimeLimit;
 use rl_core::value::LinearQ;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{AgentConfig, CheckedConfig, DiscoveryStarts};
+use crate::config::{AgentConfig, CheckedConfig, DiscoveryStarts, InitialWeights};
 use crate::error::{AgentError, ConfigError, Result};
 
 /// Returns of the reported tasks after `episode` learning episodes.
@@ -162,13 +162,29 @@ where
         let first = non_goal_start(&mut env, &primary, attempts, &mut env_rng)?;
         let params_starts = params_starts_of(config);
         let (start_env, run_start) = (env.clone(), first.clone());
-        let agent = AuxiliaryTaskDiscovery::new(
+        let (initial, aux_learning) = config
+            .discovery
+            .map(|d| (d.initial_weights, d.auxiliary_learning))
+            .unwrap_or_default();
+        let mut agent = AuxiliaryTaskDiscovery::new(
             world.primary.clone(),
             actions,
             dim,
             params,
             world.sensor.sense(&first),
-        )?;
+        )?
+        .with_auxiliary_learning(aux_learning)?;
+        // Initial weights from their own stream, so that the behaviour's
+        // random numbers do not depend on them (`Zero` draws nothing).
+        let mut init_rng = seed.child("init").rng();
+        let mut init = move |q: &mut LinearQ| {
+            if initial != InitialWeights::Zero {
+                initial.fill(q, &mut init_rng);
+            }
+        };
+        init(agent.primary_values_mut());
+        let mut initialised = 0usize;
+        init_new_tasks(&mut agent, &mut initialised, &mut init);
         let mut run = DiscoveryRun {
             world,
             checked,
@@ -217,6 +233,7 @@ where
                     run.agent.start_episode_unclustered(sensor.sense(&s))?
                 }
             };
+            init_new_tasks(&mut run.agent, &mut initialised, &mut init);
             let mut steps = 0u32;
             loop {
                 features.write(&s, &mut x)?;
@@ -226,15 +243,19 @@ where
                     let a = behaviour.select(&qv, &mut policy_rng)?;
                     let step = env.step(a, &mut env_rng)?;
                     features.write(&step.state, &mut x2)?;
-                    let o = agent.observe(&SensedStep {
-                        state: &sensed,
-                        x: &x,
-                        action: a,
-                        next_fe: sensor.sense(&step.state),
-                        x_next: &x2,
-                        events: step.events,
-                        status: step.status,
-                    })?;
+                    let o = agent.observe_initialising(
+                        &SensedStep {
+                            state: &sensed,
+                            x: &x,
+                            action: a,
+                            next_fe: sensor.sense(&step.state),
+                            x_next: &x2,
+                            events: step.events,
+                            status: step.status,
+                        },
+                        &mut init,
+                    )?;
+                    initialised = agent.clustering().len();
                     Ok((step, o))
                 })();
                 let (step, o) = match learned {
@@ -432,6 +453,23 @@ where
         }
     }
     Ok(steps)
+}
+
+/// Sets the values of the tasks of clusters seeded since `initialised`
+/// (by the constructor or an episode's start) with `init`, before any
+/// update reaches them.
+fn init_new_tasks(
+    agent: &mut AuxiliaryTaskDiscovery,
+    initialised: &mut usize,
+    init: &mut dyn FnMut(&mut LinearQ),
+) {
+    let k = agent.clustering().len();
+    for c in *initialised..k {
+        if let Some(q) = agent.auxiliary_values_mut(c) {
+            init(q);
+        }
+    }
+    *initialised = k;
 }
 
 /// The configured start rule (the thesis's reading without discovery).

@@ -70,7 +70,8 @@ pub use baldwin::{BaldwinError, LearningSuccess, Lifetime, PriorCode};
 pub use behaviour::{Acted, Actor, Streams};
 pub use config::{
     AgentConfig, BudgetRule, CheckedConfig, DiscoveryConfig, DiscoveryStarts, EvalConfig,
-    EvalSchedule, LearnerConfig, ReplayConfig, ReplayLearnerConfig, StepReplay, TraceRule,
+    EvalSchedule, InitialWeights, LearnerConfig, ReplayConfig, ReplayLearnerConfig, StepReplay,
+    TraceRule,
 };
 pub use error::{AgentError, ConfigError, Result};
 pub use replay_learner::ReplayLearner;

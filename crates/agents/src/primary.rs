@@ -83,6 +83,29 @@ where
     I: Fn(&E::State) -> K,
     K: Clone + Eq + Hash + 'static,
 {
+    let eval_env = env.clone();
+    run_with_evaluation(env, eval_env, features, task, replay_state, config, seed)
+}
+
+/// [`run`], evaluating (eq. 3.6) in `eval_env` instead of a copy of the
+/// learning world (the published code evaluates with passable walls from
+/// any cell, `calcret.m`).
+pub fn run_with_evaluation<E, F, P, I, K>(
+    env: E,
+    eval_env: E,
+    features: &F,
+    task: &P,
+    replay_state: I,
+    config: &AgentConfig,
+    seed: Seed,
+) -> Result<PrimaryOutput>
+where
+    E: Environment + Clone,
+    F: FeatureMap<E::State>,
+    P: Task<E::State>,
+    I: Fn(&E::State) -> K,
+    K: Clone + Eq + Hash + 'static,
+{
     let checked = config.check()?;
     if config.replay.is_empty() {
         return Err(ConfigError::Inconsistent("no replay learners".into()).into());
@@ -150,7 +173,7 @@ where
             continue;
         }
         for (i, agent) in agents.iter().enumerate() {
-            let mut w = env.clone();
+            let mut w = eval_env.clone();
             let mut rng = seed.child("eval").index(u64::from(episode)).rng();
             returns[i].push(average_return(
                 &mut w,
@@ -181,5 +204,59 @@ pub(crate) fn goal_status(
         behaviour_status(reached, world)
     } else {
         task_status(reached, world)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{BudgetRule, ReplayConfig, ReplayLearnerConfig};
+    use rl_core::prelude::*;
+
+    fn cfg() -> AgentConfig {
+        let mut cfg = AgentConfig::new(
+            crate::config::LearnerConfig::q_learning(0.3, 0.9),
+            0.3,
+            8,
+            40,
+        );
+        cfg.eval.trials = 4;
+        cfg.eval.steps = 10;
+        cfg.replay = vec![
+            ReplayLearnerConfig::at_episode_end(
+                "uniform",
+                ReplayConfig::uniform(50),
+                BudgetRule::Updates(20),
+            ),
+            ReplayLearnerConfig::at_episode_end("none", ReplayConfig::None, BudgetRule::Updates(0)),
+        ];
+        cfg
+    }
+
+    #[test]
+    fn the_evaluation_world_changes_the_evaluation_only() {
+        let task = GoalTask::new(|s: &usize| *s == 7, GoalRewards::NAVIGATION);
+        let features = Tabular::new(8).expect("features");
+        let env = Corridor::new(8).expect("corridor").with_start(4);
+        let cfg = cfg();
+        let seed = Seed::root(3);
+        let plain = run(env.clone(), &features, &task, |s: &usize| *s, &cfg, seed).expect("run");
+        let same = run_with_evaluation(
+            env.clone(),
+            env.clone(),
+            &features,
+            &task,
+            |s: &usize| *s,
+            &cfg,
+            seed,
+        )
+        .expect("run");
+        assert_eq!(plain, same);
+        let other = Corridor::new(8).expect("corridor").with_start(0);
+        let moved = run_with_evaluation(env, other, &features, &task, |s: &usize| *s, &cfg, seed)
+            .expect("run");
+        assert_eq!(moved.steps, plain.steps);
+        assert_eq!(moved.updates, plain.updates);
+        assert_eq!(moved.returns.len(), plain.returns.len());
     }
 }

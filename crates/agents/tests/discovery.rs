@@ -30,6 +30,8 @@ fn config(learner: LearnerConfig, episodes: u32) -> AgentConfig {
         max_auxiliary: None,
         variance_rule: cluster::adaptive::VarianceRule::Eq32,
         starts: agents::DiscoveryStarts::EveryEpisode,
+        initial_weights: agents::InitialWeights::Zero,
+        auxiliary_learning: cluster::AuxiliaryLearning::OffPolicy,
     });
     c
 }

@@ -147,7 +147,9 @@ pub struct DiscoveryStep {
     pub next: Sensed,
     /// What Algorithm 1 did with the new observation.
     pub assignment: Assignment,
-    /// Horde index of the auxiliary task created this step, if any.
+    /// Horde index of the auxiliary task created this step, if any (`None`
+    /// under [`AuxiliaryLearning::Frozen`]: a frozen task is not in the
+    /// Horde).
     pub new_task: Option<usize>,
     /// The primary task's goal was reached: the behaviour episode ends.
     pub primary_reached: bool,
@@ -192,6 +194,29 @@ pub struct AuxiliaryTaskDiscovery {
     horde: Horde<DiscoveredTask>,
     /// Clusters whose task was dropped by the cap; never re-added.
     dropped: Vec<usize>,
+    /// Whether the auxiliary tasks learn.
+    #[serde(default)]
+    learning: AuxiliaryLearning,
+    /// The auxiliary tasks under [`AuxiliaryLearning::Frozen`]: kept out of
+    /// the Horde, so that no update reaches them.
+    #[serde(default)]
+    frozen: Vec<Demon<DiscoveredTask>>,
+}
+
+/// Whether the auxiliary tasks learn from the behaviour.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum AuxiliaryLearning {
+    /// Algorithm 2: every auxiliary task is updated off policy at every
+    /// step.
+    #[default]
+    OffPolicy,
+    /// The published code's defect (`Q_lambda.m` lines 86-111): the
+    /// auxiliary update multiplies its TD error by a trace taken from
+    /// `poss_e` (line 95), which is zero and stays zero (line 96, which
+    /// would mark the active features, is commented out), so the auxiliary
+    /// weights never change from their initial values. Reproduced only to
+    /// show which published numbers rest on it.
+    Frozen,
 }
 
 impl AuxiliaryTaskDiscovery {
@@ -229,9 +254,94 @@ impl AuxiliaryTaskDiscovery {
             clustering,
             horde,
             dropped: Vec::new(),
+            learning: AuxiliaryLearning::OffPolicy,
+            frozen: Vec::new(),
         };
         agent.sense(first_fe)?;
         Ok(agent)
+    }
+
+    /// The same agent with the auxiliary tasks learning as `learning` says
+    /// (tasks already discovered included).
+    ///
+    /// ```
+    /// use cluster::adaptive::ClusterParams;
+    /// use cluster::discovery::{AuxiliaryLearning, AuxiliaryTaskDiscovery, DiscoveryParams, GoalRule, SensedStep};
+    /// use cluster::pattern::{FeaturePattern, Want};
+    /// use rl_core::prelude::*;
+    ///
+    /// let params = DiscoveryParams {
+    ///     clustering: ClusterParams::new(1.0, 0.1)?,
+    ///     learning: QLambdaParams::new(0.3, 0.9, 0.9)?,
+    ///     rewards: GoalRewards::NAVIGATION,
+    ///     goal_rule: GoalRule::RoundedCentroid,
+    ///     max_auxiliary: None,
+    /// };
+    /// let psi = FeaturePattern::new(vec![Want::DontCare, Want::On]);
+    /// let start = [0.0, 0.0];
+    /// let mut agent = AuxiliaryTaskDiscovery::new(psi, 3, 10, params, &start)?
+    ///     .with_auxiliary_learning(AuxiliaryLearning::Frozen)?;
+    /// let (x, x2) = (ActiveFeatures::from_indices(10, [0])?, ActiveFeatures::from_indices(10, [1])?);
+    /// let s = agent.start_episode(&start)?;
+    /// agent.observe(&SensedStep {
+    ///     state: &s, x: &x, action: 1, next_fe: &[1.0, 0.0], x_next: &x2,
+    ///     events: Events::NONE, status: EpisodeStatus::Running,
+    /// })?;
+    /// assert_eq!(agent.horde().len(), 1); // only the primary task learns...
+    /// assert!(agent.prior(0).unwrap().weights().iter().all(|&w| w == 0.0)); // ...not cluster 0's
+    /// assert!(agent.primary().q.weights().iter().any(|&w| w != 0.0));
+    /// # Ok::<(), cluster::ClusterError>(())
+    /// ```
+    pub fn with_auxiliary_learning(mut self, learning: AuxiliaryLearning) -> Result<Self> {
+        if learning == self.learning {
+            return Ok(self);
+        }
+        match learning {
+            AuxiliaryLearning::Frozen => {
+                self.frozen.extend(self.horde.demons()[1..].iter().cloned());
+                self.horde.retain(|d| d.task.cluster().is_none());
+            }
+            AuxiliaryLearning::OffPolicy => {
+                for d in std::mem::take(&mut self.frozen) {
+                    self.horde
+                        .add_with_values(d.task, d.q, self.params.learning)?;
+                }
+            }
+        }
+        self.learning = learning;
+        Ok(self)
+    }
+
+    /// Whether the auxiliary tasks learn.
+    pub fn auxiliary_learning(&self) -> AuxiliaryLearning {
+        self.learning
+    }
+
+    /// Every auxiliary demon, learning or frozen.
+    fn auxiliary_demons(&self) -> impl Iterator<Item = &Demon<DiscoveredTask>> {
+        self.horde.demons()[1..].iter().chain(&self.frozen)
+    }
+
+    /// Every auxiliary demon, mutably.
+    fn auxiliary_demons_mut(&mut self) -> impl Iterator<Item = &mut Demon<DiscoveredTask>> {
+        self.horde.demons_mut()[1..]
+            .iter_mut()
+            .chain(self.frozen.iter_mut())
+    }
+
+    /// The primary task's values, to set them (for example to random
+    /// initial weights). Their shape must not change: the next update
+    /// reports a dimension error if it does.
+    pub fn primary_values_mut(&mut self) -> &mut LinearQ {
+        &mut self.horde.demons_mut()[0].q
+    }
+
+    /// The values of `cluster`'s auxiliary task, to set them (for example
+    /// to random initial weights); `None` if it has no task.
+    pub fn auxiliary_values_mut(&mut self, cluster: usize) -> Option<&mut LinearQ> {
+        self.auxiliary_demons_mut()
+            .find(|d| d.task.cluster() == Some(cluster))
+            .map(|d| &mut d.q)
     }
 
     /// Clusters `fe` (Algorithm 1) and adds a task for a new cluster.
@@ -246,11 +356,24 @@ impl AuxiliaryTaskDiscovery {
                 rule: self.params.goal_rule,
                 rewards: self.params.rewards,
             };
+            if self.learning == AuxiliaryLearning::Frozen {
+                let q = LinearQ::zeros(self.horde.num_actions(), self.horde.dim())?;
+                let learner = rl_core::learner::QLambda::new(self.params.learning, &q);
+                self.frozen.push(Demon {
+                    task,
+                    q,
+                    learner,
+                    last_td_error: 0.0,
+                    abs_td_error_sum: 0.0,
+                    updates: 0,
+                });
+                return Ok((a, None));
+            }
             let index = self.horde.add(task, self.params.learning)?;
             return Ok((a, Some(index)));
         }
         // The winner's centroid moved: its goal pattern may have too.
-        for d in self.horde.demons_mut() {
+        for d in self.auxiliary_demons_mut() {
             if let DiscoveredTask::Auxiliary {
                 cluster, phi: p, ..
             } = &mut d.task
@@ -295,6 +418,17 @@ impl AuxiliaryTaskDiscovery {
     /// and every other task sees `Truncated` (it bootstraps, as `s'` is not
     /// terminal for it, and its traces are cleared before the restart).
     pub fn observe(&mut self, step: &SensedStep<'_>) -> Result<DiscoveryStep> {
+        self.observe_initialising(step, &mut |_| {})
+    }
+
+    /// [`observe`](Self::observe), with `init` setting the values of a task
+    /// created by this step before any update reaches it (new tasks start
+    /// at zero otherwise).
+    pub fn observe_initialising(
+        &mut self,
+        step: &SensedStep<'_>,
+        init: &mut dyn FnMut(&mut LinearQ),
+    ) -> Result<DiscoveryStep> {
         let SensedStep {
             state,
             x,
@@ -305,6 +439,11 @@ impl AuxiliaryTaskDiscovery {
             status,
         } = *step;
         let (assignment, new_task) = self.sense(next_fe)?;
+        if assignment.seeded
+            && let Some(q) = self.auxiliary_values_mut(assignment.cluster)
+        {
+            init(q);
+        }
         let next = Sensed {
             fe: next_fe.to_vec(),
             cluster: assignment.cluster,
@@ -340,9 +479,7 @@ impl AuxiliaryTaskDiscovery {
             return Vec::new();
         };
         let mut aux: Vec<(f64, usize)> = self
-            .horde
-            .demons()
-            .iter()
+            .auxiliary_demons()
             .filter_map(|d| d.task.cluster().map(|c| (d.mean_abs_td_error(), c)))
             .collect();
         if aux.len() <= cap {
@@ -353,11 +490,14 @@ impl AuxiliaryTaskDiscovery {
         let dropped: Vec<usize> = aux[cap..].iter().map(|&(_, c)| c).collect();
         self.horde
             .retain(|d| d.task.cluster().is_none_or(|c| !dropped.contains(&c)));
+        self.frozen
+            .retain(|d| d.task.cluster().is_none_or(|c| !dropped.contains(&c)));
         self.dropped.extend(&dropped);
         dropped
     }
 
-    /// The Horde: demon 0 is the primary task, the rest auxiliary tasks.
+    /// The Horde: demon 0 is the primary task, the rest the auxiliary
+    /// tasks that learn (none under [`AuxiliaryLearning::Frozen`]).
     pub fn horde(&self) -> &Horde<DiscoveredTask> {
         &self.horde
     }
@@ -367,11 +507,9 @@ impl AuxiliaryTaskDiscovery {
         &self.horde.demons()[0]
     }
 
-    /// The auxiliary task of `cluster`, if it is being learned.
+    /// The auxiliary task of `cluster`, if it has one (learning or frozen).
     pub fn auxiliary(&self, cluster: usize) -> Option<&Demon<DiscoveredTask>> {
-        self.horde
-            .demons()
-            .iter()
+        self.auxiliary_demons()
             .find(|d| d.task.cluster() == Some(cluster))
     }
 

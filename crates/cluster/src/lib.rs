@@ -22,8 +22,8 @@ pub mod sensing;
 
 pub use adaptive::{AdaptiveClustering, Assignment, Cluster, ClusterParams};
 pub use discovery::{
-    AuxiliaryTaskDiscovery, DiscoveredTask, DiscoveryParams, DiscoveryStep, GoalRule, Sensed,
-    SensedStep,
+    AuxiliaryLearning, AuxiliaryTaskDiscovery, DiscoveredTask, DiscoveryParams, DiscoveryStep,
+    GoalRule, Sensed, SensedStep,
 };
 pub use error::{ClusterError, Result};
 pub use pattern::{FeaturePattern, Want};

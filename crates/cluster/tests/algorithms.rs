@@ -234,3 +234,67 @@ fn the_history_replays_the_cluster_count() {
     );
     assert_eq!(c.clusters_over_time().unwrap(), vec![1, 2, 2, 3]);
 }
+
+#[test]
+fn frozen_auxiliary_tasks_keep_their_initial_values_and_new_tasks_are_initialised_first() {
+    use cluster::discovery::AuxiliaryLearning;
+    let features = Tabular::new(10).unwrap();
+    let psi = FeaturePattern::new(vec![Want::DontCare, Want::DontCare, Want::On]);
+    let run = |learning: AuxiliaryLearning| {
+        let mut agent = AuxiliaryTaskDiscovery::new(psi.clone(), 2, 10, params(None), &fe_of(3))
+            .unwrap()
+            .with_auxiliary_learning(learning)
+            .unwrap();
+        let mut inits = 0;
+        let mut s = agent.start_episode(&fe_of(3)).unwrap();
+        // Walk the corridor 3 -> 0 -> 9 and back, twice.
+        let cells: Vec<usize> = (0..3).rev().chain(1..10).chain((0..9).rev()).collect();
+        let mut at = 3;
+        for &next in &cells {
+            let action = usize::from(next > at);
+            let o = agent
+                .observe_initialising(
+                    &SensedStep {
+                        state: &s,
+                        x: &features.features(&at).unwrap(),
+                        action,
+                        next_fe: &fe_of(next),
+                        x_next: &features.features(&next).unwrap(),
+                        events: Events::NONE,
+                        status: EpisodeStatus::Running,
+                    },
+                    &mut |q| {
+                        inits += 1;
+                        q.weights_mut().fill(0.5);
+                    },
+                )
+                .unwrap();
+            s = o.next;
+            at = next;
+        }
+        (agent, inits)
+    };
+    let (frozen, inits) = run(AuxiliaryLearning::Frozen);
+    // Clusters: 000 (seeded by `new`), then 100, 010, 001 seeded by steps.
+    assert_eq!(frozen.clustering().len(), 4);
+    assert_eq!(inits, 3);
+    assert_eq!(frozen.horde().len(), 1);
+    for c in 1..4 {
+        let q = frozen.prior(c).unwrap();
+        assert!(q.weights().iter().all(|&w| w == 0.5), "cluster {c}");
+    }
+    assert!(frozen.prior(0).unwrap().weights().iter().all(|&w| w == 0.0));
+    let (learning, inits) = run(AuxiliaryLearning::OffPolicy);
+    assert_eq!(inits, 3);
+    assert_eq!(learning.horde().len(), 5);
+    assert!(
+        learning
+            .prior(1)
+            .unwrap()
+            .weights()
+            .iter()
+            .any(|&w| w != 0.5)
+    );
+    // The primary task learns the same way under both rules.
+    assert_eq!(frozen.primary().q, learning.primary().q);
+}

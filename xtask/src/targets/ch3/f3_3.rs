@@ -9,14 +9,14 @@ use evobot_sim::sensor_world::Layout;
 use rl_core::seed::Seed;
 use serde::{Deserialize, Serialize};
 
-use super::run::{self, MAP_CELLS, RunConfig};
+use super::run::{self, AUTHOR_SEED_VARIANCE, MAP_CELLS, RunConfig};
 use crate::Error;
 use crate::reproduce::figure::{Colour, LinePlot, Series, write_figure, xy};
 use crate::reproduce::format::sig;
 use crate::reproduce::map::{CategoryMap, write_map_svg};
 use crate::reproduce::report::report_error;
 use crate::reproduce::table::Table;
-use crate::reproduce::{Claim, FigureRef, MdTable, Mode, ReportSection};
+use crate::reproduce::{Claim, FigureRef, MdTable, Mode, Reading, ReportSection};
 use crate::targets::common::{Done, Experiment, RunCell, by_mode, runs_at, write_series};
 
 /// The overlap kinds of place of Fig. 3.3 (clusters 6 and 7): rough floor
@@ -31,9 +31,9 @@ fn scale(mode: Mode) -> (u32, u32) {
     by_mode(mode, (8, 100), (50, 1000))
 }
 
-/// The F3.3/F3.4 target.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct ClusterMap;
+/// The F3.3/F3.4 target under one reading (ids `F3.3`, `F3.3-author`).
+#[derive(Debug, Clone, Copy)]
+pub struct ClusterMap(pub Reading);
 
 /// One cell: a run (run 0 records the map).
 pub type Cell = RunCell<RunConfig>;
@@ -75,23 +75,35 @@ impl Experiment for ClusterMap {
     type RunError = AgentError;
 
     fn id(&self) -> &'static str {
-        "F3.3"
+        match self.0 {
+            Reading::Thesis => "F3.3",
+            Reading::Author => "F3.3-author",
+        }
     }
 
     fn title(&self) -> &'static str {
-        "cluster map (Fig. 3.3) and clusters per episode (Fig. 3.4)"
+        match self.0 {
+            Reading::Thesis => "cluster map (Fig. 3.3) and clusters per episode (Fig. 3.4)",
+            Reading::Author => {
+                "cluster map (Fig. 3.3) and clusters per episode (Fig. 3.4) under the author's reading"
+            }
+        }
     }
 
-    fn reading(&self) -> Option<crate::reproduce::Reading> {
-        Some(crate::reproduce::Reading::Thesis)
+    fn reading(&self) -> Option<Reading> {
+        Some(self.0)
     }
 
     fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
         let (runs, episodes) = scale(mode);
+        let author = self.0 == Reading::Author;
         runs_at("", runs, (), |r| {
             // The cut keeps Q(lambda) stable (see T3.2), so the map is drawn
-            // from a run that does not diverge.
-            let mut c = RunConfig::new(1.0, 0.1, 0.3, episodes, true);
+            // from a run that does not diverge (the published rule cuts).
+            // The author's reading takes parameters.m's seed variance
+            // (init_var = 1, line 26); n = 1 in both (std_dev_tol, line 25).
+            let v0 = if author { AUTHOR_SEED_VARIANCE } else { 0.1 };
+            let mut c = RunConfig::for_reading(author, 1.0, v0, 0.3, episodes, true);
             c.map_cells = if r == 0 { MAP_CELLS } else { 0 };
             c
         })
@@ -112,7 +124,7 @@ impl Experiment for ClusterMap {
     fn section(&self, mode: Mode, done: &[Done<Self>], dir: &Path) -> Result<ReportSection, Error> {
         let (runs, episodes) = scale(mode);
         let outs: Vec<&Output> = done.iter().map(|(_, o)| o).collect();
-        let f = Formation::collect(&outs, runs)
+        let f = Formation::collect(&outs, runs, self.0)
             .ok_or_else(|| report_error(self.id())("no cells".into()))?;
         let mut files = f.write_per_episode(self.id(), dir)?;
         let mut figures = Vec::new();
@@ -152,13 +164,15 @@ struct Formation<'a> {
     found: Vec<u32>,
     /// Their median.
     median: Option<u32>,
+    /// The reading the runs followed.
+    reading: Reading,
     /// Mean share of the final clusters present after episode [`EARLY`].
     early_share: f64,
 }
 
 impl<'a> Formation<'a> {
     /// `None` without runs.
-    fn collect(outs: &'a [&'a Output], runs: u32) -> Option<Self> {
+    fn collect(outs: &'a [&'a Output], runs: u32, reading: Reading) -> Option<Self> {
         let first = *outs.first()?;
         let last_count = |o: &Output| f64::from(o.clusters.last().copied().unwrap_or(0));
         let final_mean = mean(outs.iter().map(|o| last_count(o)));
@@ -199,6 +213,7 @@ impl<'a> Formation<'a> {
             final_mean,
             found,
             median,
+            reading,
             early_share,
         })
     }
@@ -338,7 +353,10 @@ impl<'a> Formation<'a> {
     /// `fig3_3.svg`: run 0's map of the cluster sensed most often in each
     /// place.
     fn write_map(&self, grid: &[i32], dir: &Path) -> Result<FigureRef, Error> {
-        let layout = Layout::thesis();
+        let layout = match self.reading {
+            Reading::Thesis => Layout::thesis(),
+            Reading::Author => Layout::author(),
+        };
         let map = CategoryMap {
             title: "Fig. 3.3: cluster sensed most often in each place (run 0)".into(),
             size: layout.size,
@@ -352,7 +370,7 @@ impl<'a> Formation<'a> {
                 .map(|(i, p)| format!("{} {}", i + 1, pattern_label(p)))
                 .collect(),
             outlines: layout
-                .obstacles
+                .outlines()
                 .iter()
                 .map(|r| (r.min.x, r.min.y, r.max.x, r.max.y))
                 .collect(),
@@ -368,9 +386,20 @@ impl<'a> Formation<'a> {
     /// The setup and run 0's clusters.
     fn computed(&self) -> String {
         let diverged = self.outs.iter().filter(|o| o.diverged_at.is_some()).count();
+        let setup = match self.reading {
+            Reading::Thesis => {
+                "Algorithm 2 in our ch. 3 world with n = 1, seed variance 0.1, eps 0.3 and Q(lambda) with the \
+                 Watkins cut."
+            }
+            Reading::Author => {
+                "Algorithm 2 under the author's reading (RunConfig::author: the published world, variance update, \
+                 one start per run, Watkins's cut, alpha per feature, U(0, 1) initial weights, episodes of at most \
+                 15000 steps; see T3.1-author and docs/thesis-map.md) with n = 1 and seed variance 1 (std_dev_tol and \
+                 init_var, parameters.m lines 25-26), eps 0.3 (as the thesis's reading; parameters.m line 16 holds 0.1)."
+            }
+        };
         format!(
-            "Algorithm 2 in our ch. 3 world with n = 1, seed variance 0.1, eps 0.3 and Q(lambda) with the \
-             Watkins cut. Fig. 3.4: the number of clusters after each episode, mean over the runs. Fig. 3.3: \
+            "{setup} Fig. 3.4: the number of clusters after each episode, mean over the runs. Fig. 3.3: \
              for run 0, the world divided into {MAP_CELLS} x {MAP_CELLS} places, each coloured by the cluster \
              its observations were assigned to most often over the whole run. Clusters of run 0: {}. \
              Runs that diverged: {diverged}.",

@@ -8,10 +8,13 @@
 use agents::discovery::{
     DiscoveryOutput, DiscoveryRun, DiscoveryWorld, FeatureGoal, Sensor, first_episode_steps,
 };
-use agents::{AgentConfig, AgentError, DiscoveryConfig, EvalConfig, EvalSchedule, LearnerConfig};
-use cluster::discovery::GoalRule;
+use agents::{
+    AgentConfig, AgentError, DiscoveryConfig, EvalConfig, EvalSchedule, InitialWeights,
+    LearnerConfig,
+};
+use cluster::discovery::{AuxiliaryLearning, GoalRule};
 use cluster::pattern::{FeaturePattern, Want};
-use evobot_sim::sensor_world::{SensorFeatures, SensorState, SensorWorld};
+use evobot_sim::sensor_world::{SensorFeatures, SensorState, SensorWorld, SensorWorldConfig};
 use rl_core::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -19,6 +22,10 @@ use serde::{Deserialize, Serialize};
 /// we use ch. 4's navigation rewards (+100 at the goal, -100 for a bump,
 /// -10 otherwise), which put untrained returns near the thesis's -2500.
 pub const REWARDS: GoalRewards = GoalRewards::NAVIGATION;
+
+/// The published seed variance, `init_var = 1` (`parameters.m` line 26),
+/// used by the author's reading of F3.3 and T3.2 (T3.1 sweeps it).
+pub const AUTHOR_SEED_VARIANCE: f64 = 1.0;
 
 /// Side of the square grid of the cluster map (F3.3): 0.75-unit places.
 pub const MAP_CELLS: u32 = 40;
@@ -33,6 +40,10 @@ pub struct RunConfig {
     /// Record where each cluster was sensed (F3.3) on a grid of this many
     /// places per side; 0 for no map.
     pub map_cells: u32,
+    /// The world: our reading of section 3.3, or the published one.
+    /// Written only when not ours, so a thesis cell's key is what it was.
+    #[serde(default, skip_serializing_if = "SensorWorldConfig::is_thesis")]
+    pub world: SensorWorldConfig,
 }
 
 impl RunConfig {
@@ -67,30 +78,71 @@ impl RunConfig {
             max_auxiliary: None,
             variance_rule: cluster::adaptive::VarianceRule::Eq32,
             starts: agents::DiscoveryStarts::EveryEpisode,
+            initial_weights: InitialWeights::Zero,
+            auxiliary_learning: AuxiliaryLearning::OffPolicy,
         });
         RunConfig {
             agent,
             priors: false,
             map_cells: 0,
+            world: SensorWorldConfig::thesis(),
         }
     }
 
-    /// [`RunConfig::new`] under the author's reading of Table 3.1
-    /// (`main_final.m`, `Q_lambda.m`, `k_means.m`, `update_stats.m`):
-    /// the published square-root variance update, one start per run whose
-    /// observation is clustered once, Watkins's cut (`Q_lambda.m` lines
-    /// 52-54) and alpha applied to every active feature unscaled (line 61).
-    /// Not applied (our ch. 3 world stands in for the published one): the
-    /// published layout, sensors, bins and noise, and U(0, 1) initial
-    /// weights.
+    /// The published episode limit: `break_thresh = 15000` (`parameters.m`
+    /// line 12; `Q_lambda.m` lines 121-126 stop after step 15001).
+    pub const AUTHOR_MAX_STEPS: u32 = 15_000;
+
+    /// [`RunConfig::new`] under the author's reading (`main_final.m`,
+    /// `Q_lambda.m`, `k_means.m`, `update_stats.m`, `parameters.m`,
+    /// `transition.m`, `sense_world.m`): the published world
+    /// ([`SensorWorldConfig::author`]), the published square-root variance
+    /// update, one start per run whose observation is clustered once,
+    /// Watkins's cut (`Q_lambda.m` lines 52-54), alpha applied to every
+    /// active feature unscaled (line 61), U(0, 1) initial weights
+    /// (`main_final.m` lines 13, 15, 35), episodes of at most 15000 steps,
+    /// and the published auxiliary update that never changes the auxiliary
+    /// weights (`Q_lambda.m` lines 86-111; [`AuxiliaryLearning::Frozen`], a
+    /// defect kept behind this explicit option). The goal is terminal for
+    /// the primary task in both readings (`Q_lambda.m` lines 60-61: no
+    /// bootstrap at the goal).
     pub fn author(tolerance: f64, seed_variance: f64, epsilon: f64, episodes: u32) -> Self {
         let mut c = Self::new(tolerance, seed_variance, epsilon, episodes, true);
         c.agent.learner.step_scaling = rl_core::learner::StepScaling::PerFeature;
+        c.agent.max_steps = Self::AUTHOR_MAX_STEPS;
         if let Some(d) = &mut c.agent.discovery {
             d.variance_rule = cluster::adaptive::VarianceRule::PublishedSqrt;
             d.starts = agents::DiscoveryStarts::FixedPerRun;
+            d.initial_weights = InitialWeights::PUBLISHED;
+            d.auxiliary_learning = AuxiliaryLearning::Frozen;
         }
+        c.world = SensorWorldConfig::author();
         c
+    }
+
+    /// [`RunConfig::new`] (`author` false) or [`RunConfig::author`] (true);
+    /// `watkins` applies to the thesis's reading only (the published rule
+    /// cuts).
+    pub fn for_reading(
+        author: bool,
+        tolerance: f64,
+        seed_variance: f64,
+        epsilon: f64,
+        episodes: u32,
+        watkins: bool,
+    ) -> Self {
+        if author {
+            Self::author(tolerance, seed_variance, epsilon, episodes)
+        } else {
+            Self::new(tolerance, seed_variance, epsilon, episodes, watkins)
+        }
+    }
+
+    /// The initial weights of the run's tasks.
+    pub fn initial_weights(&self) -> InitialWeights {
+        self.agent
+            .discovery
+            .map_or(InitialWeights::Zero, |d| d.initial_weights)
     }
 
     /// Evaluates the reported tasks after `at` learning episodes with
@@ -153,8 +205,7 @@ impl Sensor<SensorState> for Fe {
 
 /// Runs one learning run of Algorithm 2 from `seed`.
 pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, AgentError> {
-    let features = SensorFeatures::thesis();
-    let env = SensorWorld::thesis();
+    let (env, features) = cfg.world.build()?;
     let size = env.layout().size;
     let world = DiscoveryWorld {
         env,
@@ -176,7 +227,7 @@ pub fn run(cfg: &RunConfig, seed: Seed) -> Result<RunOutput, AgentError> {
     };
     let (out, run) = DiscoveryRun::run(world, &cfg.agent, seed, &mut record)?;
     let priors = match (cfg.priors, out.diverged.is_none()) {
-        (true, true) => Some(priors(&run, seed)?),
+        (true, true) => Some(priors(cfg, &run, seed)?),
         _ => None,
     };
     let map = (side > 0 && out.diverged.is_none()).then(|| {
@@ -205,15 +256,19 @@ fn map_cell(s: &SensorState, size: f64, side: usize) -> usize {
 }
 
 /// F3.6: the first learning episode of each reported task, as the agent's
-/// own task (epsilon-greedy on its values, Q(lambda) learning), from zero
-/// values and from the values learned off policy in the run. Both variants
-/// start from the same state with the same random stream.
+/// own task (epsilon-greedy on its values, Q(lambda) learning), from the
+/// run's initial weights (zero in the thesis's reading; U(0, 1), as the
+/// published `main_initialcount.m` lines 5-7, in the author's) and from the
+/// values learned off policy in the run. Both variants start from the same
+/// state with the same random stream.
 fn priors(
+    cfg: &RunConfig,
     run: &DiscoveryRun<'_, SensorWorld, SensorFeatures, Fe>,
     seed: Seed,
 ) -> Result<PriorsResult, AgentError> {
-    let features = SensorFeatures::thesis();
+    let (world, features) = cfg.world.build()?;
     let dim = FeatureMap::<SensorState>::dim(&features);
+    let initial = cfg.initial_weights();
     let values = run.reported_values();
     let mut result = PriorsResult {
         without: [0; 3],
@@ -228,10 +283,17 @@ fn priors(
         for with in [false, true] {
             let q = match (with, *learned) {
                 (true, Some(q)) => q.clone(),
-                _ => LinearQ::zeros(SensorWorld::ACTIONS, dim)?,
+                _ => {
+                    let mut q = LinearQ::zeros(SensorWorld::ACTIONS, dim)?;
+                    if initial != InitialWeights::Zero {
+                        let stream = seed.child("priors").index(t as u64).child("init");
+                        initial.fill(&mut q, &mut stream.rng());
+                    }
+                    q
+                }
             };
             let mut rng = seed.child("priors").index(t as u64).rng();
-            let mut world = SensorWorld::thesis();
+            let mut world = world.clone();
             let steps =
                 first_episode_steps(&mut world, &features, &task, q, run.checked(), &mut rng)?;
             if with {
@@ -269,6 +331,26 @@ mod tests {
         assert!(a.map.as_ref().unwrap().iter().any(|&c| c >= 0));
         let c = run(&quick(), Seed::root(6)).unwrap();
         assert_ne!(a.run.steps, c.run.steps);
+    }
+
+    #[test]
+    fn the_author_reading_runs_in_the_published_world_and_thesis_keys_are_unchanged() {
+        let thesis = serde_json::to_string(&RunConfig::new(1.0, 0.1, 0.3, 5, false)).unwrap();
+        for key in ["world", "initial_weights", "auxiliary_learning"] {
+            assert!(!thesis.contains(key), "{key} in a thesis cell's key");
+        }
+        let mut c = RunConfig::author(1.0, 1.0, 0.3, 3).evaluated(vec![0, 3], 2, 20);
+        c.agent.max_steps = 2000;
+        c.priors = true;
+        let back: RunConfig = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+        assert_eq!(back, c);
+        let a = run(&c, Seed::root(9)).unwrap();
+        assert_eq!(a, run(&c, Seed::root(9)).unwrap());
+        assert!(a.run.clusters[0] >= 1);
+        // Every evaluation is a finite return.
+        let first = &a.run.evals[0];
+        assert!(first.returns.iter().all(|r| r.is_finite()));
+        assert!(a.priors.is_some());
     }
 
     #[test]

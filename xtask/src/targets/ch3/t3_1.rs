@@ -13,7 +13,7 @@ use crate::Error;
 use crate::reproduce::figure::{Colour, Legend, LinePlot, Series, write_figure, xy};
 use crate::reproduce::format::{sig, sig_list};
 use crate::reproduce::table::Table;
-use crate::reproduce::{Claim, FigureRef, MdTable, Mode, ReportSection};
+use crate::reproduce::{Claim, FigureRef, MdTable, Mode, Reading, ReportSection};
 use crate::targets::common::{Done, Experiment, RunCell, by_mode, runs_at, write_series};
 
 /// Seed variances of Table 3.1.
@@ -32,9 +32,12 @@ fn scale(mode: Mode) -> (u32, u32) {
     by_mode(mode, (4, 200), (50, 1000))
 }
 
-/// The T3.1 target.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct ClusterCounts;
+/// The T3.1 target under one reading: the thesis's (id `T3.1`), or the
+/// author's with its ablation (id `T3.1-author`: every cell runs the
+/// author's reading and each single switch back to the thesis's reading
+/// from the one seed of the cell, common random numbers).
+#[derive(Debug, Clone, Copy)]
+pub struct ClusterCounts(pub Reading);
 
 /// A point of Table 3.1's grid.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -45,8 +48,40 @@ pub struct Point {
     pub tolerance: f64,
 }
 
-/// One cell: a run at one point of the grid.
-pub type Cell = RunCell<RunConfig, Point>;
+/// What a cell runs: one run (the thesis's reading), or the author's
+/// reading and its ablation variants. Untagged, so a thesis cell's key is
+/// its [`RunConfig`]'s, as it always was.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Runs {
+    /// The author's reading and its variants, in [`DIFFERENCES`] order.
+    Variants(Vec<Variant>),
+    /// One run (boxed: a [`RunConfig`] is large).
+    One(Box<RunConfig>),
+}
+
+/// One cell: the runs at one point of the grid.
+pub type Cell = RunCell<Runs, Point>;
+
+/// What a cell's runs keep, in the shape of its [`Runs`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Outputs {
+    /// One per variant.
+    Variants(Vec<Output>),
+    /// The one run's.
+    One(Output),
+}
+
+impl Outputs {
+    /// The `k`-th variant's output (the one run's for `k = 0`).
+    pub fn get(&self, k: usize) -> Option<&Output> {
+        match self {
+            Outputs::Variants(v) => v.get(k),
+            Outputs::One(o) => (k == 0).then_some(o),
+        }
+    }
+}
 
 /// What a cell keeps.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -64,25 +99,46 @@ pub struct Output {
     pub diverged_at: Option<u32>,
 }
 
+/// One run of Algorithm 2 and what T3.1 keeps of it.
+fn run_one(config: &RunConfig, seed: Seed) -> Result<Output, AgentError> {
+    let out = run::run(config, seed)?;
+    Ok(Output {
+        clusters: out.run.clusters.last().copied().unwrap_or(0),
+        patterns: out.run.patterns,
+        members: out.run.members,
+        fe_frequency: out.run.fe_frequency,
+        diverged_at: out.run.diverged.map(|d| d.episode),
+    })
+}
+
 impl Experiment for ClusterCounts {
     type Cell = Cell;
-    type Output = Output;
+    type Output = Outputs;
     type RunError = AgentError;
 
     fn id(&self) -> &'static str {
-        "T3.1"
+        match self.0 {
+            Reading::Thesis => "T3.1",
+            Reading::Author => "T3.1-author",
+        }
     }
 
     fn title(&self) -> &'static str {
-        "mean number of clusters vs seed variance and tolerance n"
+        match self.0 {
+            Reading::Thesis => "mean number of clusters vs seed variance and tolerance n",
+            Reading::Author => {
+                "Table 3.1 under the author's reading (the published world, variance update, starts, trace rule, step size and initial weights) and its ablation"
+            }
+        }
     }
 
-    fn reading(&self) -> Option<crate::reproduce::Reading> {
-        Some(crate::reproduce::Reading::Thesis)
+    fn reading(&self) -> Option<Reading> {
+        Some(self.0)
     }
 
     fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
-        let (runs, episodes) = scale(mode);
+        let reading = self.0;
+        let (runs, episodes) = scale_of(reading, mode);
         let points = SEED_VARIANCES.iter().flat_map(|&seed_variance| {
             TOLERANCES.iter().map(move |&tolerance| Point {
                 seed_variance,
@@ -92,27 +148,54 @@ impl Experiment for ClusterCounts {
         points
             .flat_map(|p| {
                 let (v0, n) = (p.seed_variance, p.tolerance);
-                runs_at(format!("v0={v0}_n={n}"), runs, p, move |_| {
-                    RunConfig::new(n, v0, 0.3, episodes, false)
+                runs_at(format!("v0={v0}_n={n}"), runs, p, move |_| match reading {
+                    Reading::Thesis => {
+                        Runs::One(Box::new(RunConfig::new(n, v0, 0.3, episodes, false)))
+                    }
+                    Reading::Author => Runs::Variants(author_variants(n, v0, episodes)),
                 })
             })
             .collect()
     }
 
-    fn run(&self, cell: &Cell, seed: Seed) -> Result<Output, AgentError> {
-        let out = run::run(&cell.config, seed)?;
-        Ok(Output {
-            clusters: out.run.clusters.last().copied().unwrap_or(0),
-            patterns: out.run.patterns,
-            members: out.run.members,
-            fe_frequency: out.run.fe_frequency,
-            diverged_at: out.run.diverged.map(|d| d.episode),
+    fn run(&self, cell: &Cell, seed: Seed) -> Result<Outputs, AgentError> {
+        Ok(match &cell.config {
+            Runs::One(config) => Outputs::One(run_one(config, seed)?),
+            Runs::Variants(variants) => Outputs::Variants(
+                variants
+                    .iter()
+                    .map(|v| run_one(&v.run, seed))
+                    .collect::<Result<_, _>>()?,
+            ),
         })
     }
 
     fn section(&self, mode: Mode, done: &[Done<Self>], dir: &Path) -> Result<ReportSection, Error> {
+        match self.0 {
+            Reading::Thesis => self.thesis_section(mode, done, dir),
+            Reading::Author => self.author_section(mode, done, dir),
+        }
+    }
+}
+
+/// (runs, episodes) of `reading`.
+fn scale_of(reading: Reading, mode: Mode) -> (u32, u32) {
+    match reading {
+        Reading::Thesis => scale(mode),
+        Reading::Author => author_scale(mode),
+    }
+}
+
+impl ClusterCounts {
+    /// The thesis's reading: Table 3.1 beside ours.
+    fn thesis_section(
+        &self,
+        mode: Mode,
+        done: &[Done<Self>],
+        dir: &Path,
+    ) -> Result<ReportSection, Error> {
         let (runs, episodes) = scale(mode);
-        let counts = Counts::collect(done);
+        let counts = Counts::collect(done, 0);
         Ok(ReportSection {
             id: self.id().into(),
             title: self.title().into(),
@@ -146,8 +229,9 @@ struct Counts {
 }
 
 impl Counts {
-    fn collect(done: &[Done<ClusterCounts>]) -> Self {
-        Self::collect_from(done.iter().map(|(c, o)| (c.point, o)))
+    /// The `k`-th variant's counts (the one run's for `k = 0`).
+    fn collect(done: &[Done<ClusterCounts>], k: usize) -> Self {
+        Self::collect_from(done.iter().filter_map(|(c, o)| Some((c.point, o.get(k)?))))
     }
 
     fn collect_from<'a>(done: impl Iterator<Item = (Point, &'a Output)>) -> Self {
@@ -353,7 +437,7 @@ pub struct Difference {
 }
 
 /// The differences T3.1's ablation switches, one at a time.
-pub const DIFFERENCES: [Difference; 4] = [
+pub const DIFFERENCES: [Difference; 6] = [
     Difference {
         id: "variance",
         thesis: "eq. 3.2 as written: a true variance",
@@ -390,15 +474,28 @@ pub const DIFFERENCES: [Difference; 4] = [
         source: "Q_lambda.m:61,65 (alpha err on every active feature)",
         apply: |c| c.agent.learner.step_scaling = rl_core::learner::StepScaling::ByActiveCount,
     },
+    Difference {
+        id: "world",
+        thesis: "our world of section 3.3 (our layout, range rays with Gaussian noise, exact 1.6-unit moves that bump, 0.3-unit bins, uniform starts) and episodes of at most 5000 steps",
+        source: "parameters.m:3-4,12,20-24,32,38-51; transition.m:3-102; sense_world.m:3-24; range_sensor.m:2-38; LDR_sense.m:3-9; IMU.m:3-9; check_pos.m:12-15",
+        apply: |c| {
+            c.world = evobot_sim::sensor_world::SensorWorldConfig::thesis();
+            c.agent.max_steps = 5000;
+        },
+    },
+    Difference {
+        id: "initial-weights",
+        thesis: "zero initial weights",
+        source: "main_final.m:13,15,35 (rand(length(S), A))",
+        apply: |c| {
+            if let Some(d) = &mut c.agent.discovery {
+                d.initial_weights = agents::InitialWeights::Zero;
+            }
+        },
+    },
 ];
 
-/// T3.1 under the author's reading, with its ablation: every cell runs the
-/// author's reading and each single switch back to the thesis's reading
-/// from the one seed of the cell (common random numbers).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct AuthorClusterCounts;
-
-/// A variant of a [`AuthorClusterCounts`] cell.
+/// A variant of a `T3.1-author` cell.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Variant {
     /// `author` or the id of the difference switched.
@@ -407,89 +504,45 @@ pub struct Variant {
     pub run: RunConfig,
 }
 
-/// One cell of [`AuthorClusterCounts`]: every variant at one point and run.
-pub type AuthorCell = RunCell<Vec<Variant>, Point>;
-
 /// (runs, episodes) of the author's reading.
 fn author_scale(mode: Mode) -> (u32, u32) {
     by_mode(mode, (1, 100), (50, 1000))
 }
 
-impl Experiment for AuthorClusterCounts {
-    type Cell = AuthorCell;
-    type Output = Vec<Output>;
-    type RunError = AgentError;
-
-    fn id(&self) -> &'static str {
-        "T3.1-author"
-    }
-
-    fn title(&self) -> &'static str {
-        "Table 3.1 under the author's reading (the published variance update, starts, trace rule and step size) and its ablation"
-    }
-
-    fn reading(&self) -> Option<crate::reproduce::Reading> {
-        Some(crate::reproduce::Reading::Author)
-    }
-
-    fn grid(&self, mode: Mode) -> Vec<(String, AuthorCell)> {
-        let (runs, episodes) = author_scale(mode);
-        let points = SEED_VARIANCES.iter().flat_map(|&seed_variance| {
-            TOLERANCES.iter().map(move |&tolerance| Point {
-                seed_variance,
-                tolerance,
-            })
+/// The author's reading at `(n, v0)` and each single switch of
+/// [`DIFFERENCES`] back to the thesis's reading.
+fn author_variants(n: f64, v0: f64, episodes: u32) -> Vec<Variant> {
+    let base = RunConfig::author(n, v0, 0.3, episodes);
+    let mut v = vec![Variant {
+        variant: "author".into(),
+        run: base.clone(),
+    }];
+    for d in &DIFFERENCES {
+        let mut c = base.clone();
+        (d.apply)(&mut c);
+        v.push(Variant {
+            variant: d.id.into(),
+            run: c,
         });
-        points
-            .flat_map(|p| {
-                let (v0, n) = (p.seed_variance, p.tolerance);
-                runs_at(format!("v0={v0}_n={n}"), runs, p, move |_| {
-                    let base = RunConfig::author(n, v0, 0.3, episodes);
-                    let mut v = vec![Variant {
-                        variant: "author".into(),
-                        run: base.clone(),
-                    }];
-                    for d in &DIFFERENCES {
-                        let mut c = base.clone();
-                        (d.apply)(&mut c);
-                        v.push(Variant {
-                            variant: d.id.into(),
-                            run: c,
-                        });
-                    }
-                    v
-                })
-            })
-            .collect()
     }
+    v
+}
 
-    fn run(&self, cell: &AuthorCell, seed: Seed) -> Result<Vec<Output>, AgentError> {
-        cell.config
-            .iter()
-            .map(|v| {
-                ClusterCounts.run(
-                    &RunCell {
-                        point: cell.point,
-                        run: cell.run,
-                        config: v.run.clone(),
-                    },
-                    seed,
-                )
-            })
-            .collect()
-    }
-
-    fn section(&self, mode: Mode, done: &[Done<Self>], dir: &Path) -> Result<ReportSection, Error> {
+impl ClusterCounts {
+    /// The author's reading and its ablation.
+    fn author_section(
+        &self,
+        mode: Mode,
+        done: &[Done<Self>],
+        dir: &Path,
+    ) -> Result<ReportSection, Error> {
         let (runs, episodes) = author_scale(mode);
-        let names: Vec<String> = done
-            .first()
-            .map(|(c, _)| c.config.iter().map(|v| v.variant.clone()).collect())
-            .unwrap_or_default();
-        let per_variant: Vec<Counts> = (0..names.len())
-            .map(|k| {
-                Counts::collect_from(done.iter().filter_map(|(c, o)| Some((c.point, o.get(k)?))))
-            })
-            .collect();
+        let names: Vec<String> = match done.first().map(|(c, _)| &c.config) {
+            Some(Runs::Variants(v)) => v.iter().map(|v| v.variant.clone()).collect(),
+            Some(Runs::One(_)) => vec!["author".into()],
+            None => Vec::new(),
+        };
+        let per_variant: Vec<Counts> = (0..names.len()).map(|k| Counts::collect(done, k)).collect();
         let base = per_variant.first().ok_or_else(|| {
             crate::reproduce::report::report_error(self.id())("no cells".to_string())
         })?;
@@ -549,8 +602,27 @@ impl Experiment for AuthorClusterCounts {
         Ok(ReportSection {
             id: self.id().into(),
             title: self.title().into(),
-            computed: "Algorithm 2 in our ch. 3 world (the published world, sensors, bins and noise and U(0, 1) initial weights are not applied), with the author's choices for Table 3.1: the variance update of update_stats.m stored as its square root and read as a standard deviation by within_range.m (VarianceRule::PublishedSqrt, a defect of the published code kept behind an explicit option because it produced the thesis's numbers), one start per run clustered once (main_final.m), Watkins's cut and alpha unscaled per active feature (Q_lambda.m); eps 0.3, alpha 0.3, gamma 0.9, lambda 0.9. The ablation switches one of these back to the thesis's reading at a time.".into(),
-            runs: format!("{runs} runs x {episodes} episodes per configuration, 18 configurations, {} variants each (thesis: 50 x 1000)", names.len()),
+            computed: format!(
+                "Algorithm 2 under the author's reading (RunConfig::author; docs/thesis-map.md lists every field and its source): \
+                 the published world (30 x 30 grid with border walls and an L, light, rough floor and target as discs of radius 3, \
+                 1.6-unit moves per axis with transition probability 0.8 and short slips, blocked moves that stay without a bump, \
+                 three point probes at distance 1 with dropout noise, light and rough read with probability 0.95 inside their disc, \
+                 a noiseless target test, 1-unit position bins, episodes of at most 15000 steps), the variance update of update_stats.m \
+                 stored as its square root and read as a standard deviation by within_range.m (VarianceRule::PublishedSqrt, a defect \
+                 of the published code kept behind an explicit option because it produced the thesis's numbers), one start per run \
+                 clustered once (main_final.m), Watkins's cut and alpha unscaled per active feature (Q_lambda.m), U(0, 1) initial \
+                 weights (main_final.m); eps 0.3, alpha 0.3, gamma 0.9, lambda 0.9. The auxiliary tasks' update (frozen as published, \
+                 AuxiliaryLearning::Frozen) does not touch the behaviour or the clustering, so no count here rests on it. The ablation \
+                 switches one difference back to the thesis's reading at a time. Kinds of place found over all runs of the author's \
+                 reading (rounded centroids, obstacle/light/rough/target): {}. {} of {} runs of the author's reading diverged.",
+                base.patterns.join(", "),
+                base.diverged,
+                base.cells
+            ),
+            runs: format!(
+                "{runs} runs x {episodes} episodes per configuration, 18 configurations, {} variants each (thesis: 50 x 1000)",
+                names.len()
+            ),
             comparison: base.comparison(runs, episodes),
             tables: vec![ablation],
             claims,

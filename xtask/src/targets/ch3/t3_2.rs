@@ -16,7 +16,7 @@ use crate::Error;
 use crate::reproduce::figure::{Colour, Legend, LinePlot, Series, Style, write_figure};
 use crate::reproduce::format::{sig, sig_list};
 use crate::reproduce::table::Table;
-use crate::reproduce::{Claim, FigureRef, MdTable, Mode, ReportSection};
+use crate::reproduce::{Claim, FigureRef, MdTable, Mode, Reading, ReportSection};
 use crate::targets::common::{Done, Experiment, RunCell, by_mode, runs_at, write_series};
 
 /// Exploration parameters of Table 3.2.
@@ -62,14 +62,27 @@ fn evaluated_episodes(episodes: u32) -> Vec<u32> {
 /// The trace rules compared, as indices: 0 without, 1 with the Watkins cut.
 const RULES: [usize; 2] = [0, 1];
 
-/// A trace rule's name in ids and file names.
-fn rule_id(w: usize) -> &'static str {
-    if w == 1 { "watkins" } else { "nocut" }
+/// A rule's name in ids and file names. The thesis's reading compares
+/// the trace rules (0: no cut, 1: Watkins's cut); the author's, which
+/// always cuts, compares the published auxiliary update (0: the auxiliary
+/// weights never change) with a working one (1: Algorithm 2's).
+fn rule_id(reading: Reading, w: usize) -> &'static str {
+    match (reading, w) {
+        (Reading::Thesis, 1) => "watkins",
+        (Reading::Thesis, _) => "nocut",
+        (Reading::Author, 1) => "learning",
+        (Reading::Author, _) => "frozen",
+    }
 }
 
-/// A trace rule's name in the report's text.
-fn rule_name(w: usize) -> &'static str {
-    if w == 1 { "Watkins cut" } else { "no cut" }
+/// A rule's name in the report's text.
+fn rule_name(reading: Reading, w: usize) -> &'static str {
+    match (reading, w) {
+        (Reading::Thesis, 1) => "Watkins cut",
+        (Reading::Thesis, _) => "no cut",
+        (Reading::Author, 1) => "auxiliary update working",
+        (Reading::Author, _) => "published auxiliary update",
+    }
 }
 
 /// Mean of `values` (0 for none).
@@ -77,9 +90,9 @@ fn mean_of(values: &[f64]) -> f64 {
     mean(values.iter().copied())
 }
 
-/// The T3.2 + F3.6 target.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct TaskReturns;
+/// The T3.2 + F3.6 target under one reading (ids `T3.2`, `T3.2-author`).
+#[derive(Debug, Clone, Copy)]
+pub struct TaskReturns(pub Reading);
 
 /// A point of the grid: the behaviour's exploration and the trace rule.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -88,6 +101,25 @@ pub struct Point {
     pub epsilon: f64,
     /// Watkins cut.
     pub watkins: bool,
+    /// The auxiliary tasks learn although the reading's update would not
+    /// (the author's reading with the published defect fixed). Written
+    /// only when set.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub aux_learning: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+impl Point {
+    /// The rule index of this point under `reading` (see [`rule_id`]).
+    fn rule(&self, reading: Reading) -> usize {
+        match reading {
+            Reading::Thesis => usize::from(self.watkins),
+            Reading::Author => usize::from(self.aux_learning),
+        }
+    }
 }
 
 /// One cell: a run at one point of the grid.
@@ -112,30 +144,66 @@ impl Experiment for TaskReturns {
     type RunError = AgentError;
 
     fn id(&self) -> &'static str {
-        "T3.2"
+        match self.0 {
+            Reading::Thesis => "T3.2",
+            Reading::Author => "T3.2-author",
+        }
     }
 
     fn title(&self) -> &'static str {
-        "returns of the primary, light and rough tasks (Table 3.2) and initial steps to goal with and without priors (Fig. 3.6)"
+        match self.0 {
+            Reading::Thesis => {
+                "returns of the primary, light and rough tasks (Table 3.2) and initial steps to goal with and without priors (Fig. 3.6)"
+            }
+            Reading::Author => {
+                "returns of the primary, light and rough tasks (Table 3.2) and initial steps to goal with and without priors (Fig. 3.6) under the author's reading"
+            }
+        }
     }
 
-    fn reading(&self) -> Option<crate::reproduce::Reading> {
-        Some(crate::reproduce::Reading::Thesis)
+    fn reading(&self) -> Option<Reading> {
+        Some(self.0)
     }
 
     fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
+        let reading = self.0;
         let (runs, episodes) = scale(mode);
-        let points = [false, true].into_iter().flat_map(|watkins| {
-            EPSILONS
-                .iter()
-                .map(move |&epsilon| Point { epsilon, watkins })
+        let points = [false, true].into_iter().flat_map(|second| {
+            EPSILONS.iter().map(move |&epsilon| match reading {
+                Reading::Thesis => Point {
+                    epsilon,
+                    watkins: second,
+                    aux_learning: false,
+                },
+                Reading::Author => Point {
+                    epsilon,
+                    watkins: true,
+                    aux_learning: second,
+                },
+            })
         });
         points
             .flat_map(|p| {
-                let id = format!("{}_eps={}", rule_id(usize::from(p.watkins)), p.epsilon);
+                let id = format!("{}_eps={}", rule_id(reading, p.rule(reading)), p.epsilon);
                 runs_at(id, runs, p, move |_| {
-                    let mut config = RunConfig::new(1.0, 0.1, p.epsilon, episodes, p.watkins)
-                        .evaluated(evaluated_episodes(episodes), 100, 100);
+                    let base = match reading {
+                        Reading::Thesis => RunConfig::new(1.0, 0.1, p.epsilon, episodes, p.watkins),
+                        Reading::Author => {
+                            let mut c = RunConfig::author(
+                                1.0,
+                                run::AUTHOR_SEED_VARIANCE,
+                                p.epsilon,
+                                episodes,
+                            );
+                            if p.aux_learning
+                                && let Some(d) = &mut c.agent.discovery
+                            {
+                                d.auxiliary_learning = cluster::AuxiliaryLearning::OffPolicy;
+                            }
+                            c
+                        }
+                    };
+                    let mut config = base.evaluated(evaluated_episodes(episodes), 100, 100);
                     config.priors = true;
                     config
                 })
@@ -155,7 +223,7 @@ impl Experiment for TaskReturns {
 
     fn section(&self, mode: Mode, done: &[Done<Self>], dir: &Path) -> Result<ReportSection, Error> {
         let (runs, episodes) = scale(mode);
-        let col = Collected::collect(done, evaluated_episodes(episodes), runs);
+        let col = Collected::collect(done, evaluated_episodes(episodes), runs, self.0);
         let mut files = col.write_returns(self.id(), dir)?;
         files.extend(col.write_priors(self.id(), dir)?);
         Ok(ReportSection {
@@ -199,11 +267,22 @@ struct Collected {
     discovered: Vec<Vec<Vec<u32>>>,
     /// `[watkins][eps]` -> episodes at which runs diverged.
     diverged: Vec<Vec<Vec<u32>>>,
+    /// The reading (what the two rules are, see [`rule_id`]).
+    reading: Reading,
+    /// The step limit of the F3.6 episodes.
+    cap: u32,
 }
 
 impl Collected {
-    fn collect(done: &[Done<TaskReturns>], eval_eps: Vec<u32>, runs: u32) -> Self {
+    fn collect(
+        done: &[Done<TaskReturns>],
+        eval_eps: Vec<u32>,
+        runs: u32,
+        reading: Reading,
+    ) -> Self {
         let mut col = Collected {
+            reading,
+            cap: done.first().map_or(5000, |(c, _)| c.config.agent.max_steps),
             returns: vec![vec![vec![vec![Vec::new(); 3]; eval_eps.len()]; 3]; 2],
             priors: vec![vec![vec![(Vec::new(), Vec::new()); 3]; 3]; 2],
             discovered: vec![vec![vec![0; 3]; 3]; 2],
@@ -212,7 +291,7 @@ impl Collected {
             runs,
         };
         for (c, o) in done {
-            let w = usize::from(c.point.watkins);
+            let w = c.point.rule(reading);
             let Some(e) = EPSILONS.iter().position(|&x| x == c.point.epsilon) else {
                 continue;
             };
@@ -271,8 +350,15 @@ impl Collected {
         let table = MdTable::new(
             format!(
                 "Average return g_k (eq. 3.6: 100 trials x 100 greedy steps) after k episodes, thesis / ours \
-                 (ours: mean +- standard error over the runs of {runs} that did not diverge, no Watkins cut; \
-                 the thesis: 30 runs, cut unspecified). Our runs stop at episode {episodes}."
+                 (ours: mean +- standard error over the runs of {runs} that did not diverge, {}; \
+                 the thesis: 30 runs, cut unspecified). Our runs stop at episode {episodes}.",
+                match self.reading {
+                    Reading::Thesis => "no Watkins cut",
+                    Reading::Author => {
+                        "the author's reading with the published auxiliary update, under which the light and rough \
+                         tasks keep their U(0, 1) initial weights"
+                    }
+                }
             ),
             &[
                 "eps",
@@ -300,8 +386,21 @@ impl Collected {
     fn watkins_table(&self) -> MdTable {
         let table = MdTable::new(
             format!(
-                "The same with the Watkins cut (ours, mean over {} runs): no cut / cut.",
-                self.runs
+                "The same with the {} (ours, mean over {} runs): {} / {}.",
+                match self.reading {
+                    Reading::Thesis => "Watkins cut",
+                    Reading::Author =>
+                        "auxiliary update working (Algorithm 2's off-policy update instead of the published one)",
+                },
+                self.runs,
+                match self.reading {
+                    Reading::Thesis => "no cut",
+                    Reading::Author => "published",
+                },
+                match self.reading {
+                    Reading::Thesis => "cut",
+                    Reading::Author => "working",
+                },
             ),
             &["eps", "episode", "primary", "light", "rough"],
         );
@@ -317,10 +416,21 @@ impl Collected {
     /// Fig. 3.6 in numbers: steps to goal without and with priors.
     fn priors_table(&self) -> MdTable {
         let mut table = MdTable::new(
-            "Fig. 3.6: steps to the goal in the first learning episode of each task (cap 5000), \
-             mean over runs: without priors / with the priors learned off policy."
-                .to_string(),
-            &["eps", "Watkins cut", "primary", "light", "rough"],
+            format!(
+                "Fig. 3.6: steps to the goal in the first learning episode of each task (cap {}), \
+                 mean over runs: without priors / with the priors learned off policy.",
+                self.cap
+            ),
+            &[
+                "eps",
+                match self.reading {
+                    Reading::Thesis => "Watkins cut",
+                    Reading::Author => "auxiliary update working",
+                },
+                "primary",
+                "light",
+                "rough",
+            ],
         );
         for w in RULES {
             for (e, &eps) in EPSILONS.iter().enumerate() {
@@ -342,7 +452,7 @@ impl Collected {
         let runs = self.runs;
         let mut table = MdTable::new(
             "Runs that diverged (an update's TD error became infinite; the run stopped and is left out of every mean), with the episodes at which they did.".to_string(),
-            &["eps", "no cut", "Watkins cut"],
+            &["eps", rule_name(self.reading, 0), rule_name(self.reading, 1)],
         );
         for (e, &eps) in EPSILONS.iter().enumerate() {
             let cell = |w: usize| {
@@ -365,7 +475,7 @@ impl Collected {
     /// For rule `w`: returns increase, greedier behaviour helps the primary
     /// task, more exploration helps the light task.
     fn return_claims(&self, w: usize) -> Vec<Claim> {
-        let rule = rule_name(w);
+        let rule = rule_name(self.reading, w);
         let last = self.eval_eps.len() - 1;
         let at_last = self.eval_eps[last];
         let (changes, improved) = changes(|e, t| {
@@ -422,7 +532,7 @@ impl Collected {
         Claim::new(
             format!(
                 "Fig. 3.6: the initial number of steps to the goal is significantly reduced when the learned priors are used ({})",
-                rule_name(w)
+                rule_name(self.reading, w)
             ),
             "for every task and eps the mean steps with priors are below those without",
             changes.iter().all(|(without, with)| with < without),
@@ -440,7 +550,7 @@ impl Collected {
             for (e, &eps) in EPSILONS.iter().enumerate() {
                 for (t, task) in TASKS.iter().enumerate() {
                     columns.push((
-                        format!("{}_eps={eps}_{task}", rule_id(w)),
+                        format!("{}_eps={eps}_{task}", rule_id(self.reading, w)),
                         (0..self.eval_eps.len())
                             .map(|k| self.mean_return(w, e, k, t))
                             .collect(),
@@ -465,8 +575,14 @@ impl Collected {
                         })
                         .collect()
                 };
-                columns.push((format!("{}_{task}_without", rule_id(w)), steps(false)));
-                columns.push((format!("{}_{task}_with", rule_id(w)), steps(true)));
+                columns.push((
+                    format!("{}_{task}_without", rule_id(self.reading, w)),
+                    steps(false),
+                ));
+                columns.push((
+                    format!("{}_{task}_with", rule_id(self.reading, w)),
+                    steps(true),
+                ));
             }
         }
         write_series(target, dir, "priors", Table::from_named_columns(&columns))
@@ -479,10 +595,10 @@ impl Collected {
             let panels: Vec<LinePlot> = (0..3).map(|t| self.returns_panel(w, t)).collect();
             figures.push(write_figure(
                 dir,
-                &format!("table3_2_{}.svg", rule_id(w)),
+                &format!("table3_2_{}.svg", rule_id(self.reading, w)),
                 format!(
                     "returns vs episodes ({}); lines: ours, markers: thesis",
-                    rule_name(w)
+                    rule_name(self.reading, w)
                 ),
                 &panels,
                 (460, 400),
@@ -492,7 +608,11 @@ impl Collected {
         figures.push(write_figure(
             dir,
             "fig3_6.svg",
-            "initial steps to goal without and with learned priors (lines: no cut; markers: Watkins cut)",
+            format!(
+                "initial steps to goal without and with learned priors (lines: {}; markers: {})",
+                rule_name(self.reading, 0),
+                rule_name(self.reading, 1)
+            ),
             &panels,
             (420, 380),
         )?);
@@ -522,7 +642,7 @@ impl Collected {
             ));
         }
         LinePlot::new(
-            format!("{} task ({})", TASKS[t], rule_name(w)),
+            format!("{} task ({})", TASKS[t], rule_name(self.reading, w)),
             "episodes",
             "average return g_k",
             series,
@@ -535,7 +655,11 @@ impl Collected {
         let series = RULES
             .iter()
             .flat_map(|&w| {
-                let cut = if w == 1 { ", cut" } else { "" };
+                let cut = match (w, self.reading) {
+                    (1, Reading::Thesis) => ", cut",
+                    (1, Reading::Author) => ", aux. update working",
+                    _ => "",
+                };
                 let style = if w == 0 { Style::Line } else { Style::Markers };
                 let steps = |with: bool| {
                     (0..3).map(move |e| {
@@ -581,6 +705,28 @@ impl Collected {
                 )
             })
             .collect();
+        if self.reading == Reading::Author {
+            return format!(
+                "Algorithm 2 under the author's reading (RunConfig::author, the fields of T3.1-author: the published \
+                 world, variance update, one start per run, Watkins's cut, alpha 0.3 on every active feature, U(0, 1) \
+                 initial weights, episodes of at most 15000 steps), epsilon-greedy behaviour on the primary task, n = 1, \
+                 seed variance 1 (parameters.m lines 25-26), gamma 0.9, lambda 0.9, rewards +100 at the goal and -10 \
+                 otherwise (a blocked move stays without a bump, so the bump penalty never fires, as published). \
+                 Evaluation: eq. 3.6 as in the thesis's reading (100 trials x 100 greedy steps from random non-goal \
+                 starts) in the published world; calcret.m's evaluation (the goal reward counted twice, starts rounded \
+                 from U(0, 30) and clamped, walls included) is not reproduced: it cannot give Table 3.2's episode-0 values. \
+                 Numbers that rest on the published auxiliary update (Q_lambda.m lines 86-111: its trace is poss_e, which \
+                 stays zero, so the auxiliary weights never change; AuxiliaryLearning::Frozen, a defect kept behind an \
+                 explicit option): every light and rough return of the 'published' rule (those tasks are evaluated with \
+                 their U(0, 1) initial weights) and every F3.6 'with priors' count of the light and rough tasks (their \
+                 priors are U(0, 1) weights, as are the 'without' values, main_initialcount.m lines 5-7). The primary \
+                 task does not rest on it. The 'working' rule runs Algorithm 2's off-policy update instead, from the \
+                 same seeds. Runs in which the light and rough tasks were discovered: {}. F3.6: after the last episode, \
+                 one learning episode of each task as the agent's own task (same eps, Q(lambda)), from U(0, 1) values and \
+                 from the values of the run, from the same start and random stream.",
+                discovered.join("; ")
+            );
+        }
         format!(
             "Algorithm 2 in our ch. 3 world, epsilon-greedy behaviour on the primary task, n = 1, seed \
              variance 0.1, Q(lambda) with alpha 0.3 (divided by the number of active features), gamma 0.9, \

@@ -1,8 +1,13 @@
-//! F4.4 under the author's reading (issue 9): the navigation experiment as
-//! the published code runs it (`GKthom/Experience-replay-using-transition-sequences`:
-//! `parameters.m`, `transition.m`, `Q_learn.m`, `Q_learn_ER.m`,
-//! `Q_learn_PER.m`, `pol_sim.m`, `gen_virtual_pols.m`, `calcret.m`), and the
-//! ablation that switches one difference at a time back to the thesis's
+//! The author's reading of ch. 4 (issue 9): the presets of the navigation
+//! experiment as the published code runs it
+//! (`GKthom/Experience-replay-using-transition-sequences`: `parameters.m`,
+//! `transition.m`, `Q_learn.m`, `Q_learn_ER.m`, `Q_learn_PER.m`,
+//! `pol_sim.m`, `gen_virtual_pols.m`, `calcret.m`) and of the mountain car
+//! with the published replay, the report section of F4.4-author and
+//! F4.7-author (the targets themselves are
+//! [`super::f4_4::NAVIGATION_AUTHOR`] and
+//! [`super::f4_4::MOUNTAIN_CAR_AUTHOR`]), and the ablations (F4.4-ablation,
+//! F4.7-ablation) that switch one difference at a time back to the thesis's
 //! reading to find which of them decide "transition sequences beat uniform
 //! and prioritized replay".
 //!
@@ -16,7 +21,6 @@ use rl_core::seed::Seed;
 use serde::{Deserialize, Serialize};
 
 use agents::secondary::SecondaryOutput;
-use agents::stats::mean;
 use agents::{
     AgentConfig, AgentError, BudgetRule, EvalConfig, EvalSchedule, ReplayConfig,
     ReplayLearnerConfig, StepReplay,
@@ -24,10 +28,9 @@ use agents::{
 use evobot_sim::nav_grid::{Motion, NavLayout, NavWorldConfig, Starts, Walls};
 use replay::{Sources, StepSequenceParams};
 
-use super::learners::{LearnerRuns, column_name, learner_lines};
-use super::worlds;
+use super::f4_4::{ReplayTarget, Replayed};
+use super::worlds::{self, World};
 use crate::Error;
-use crate::reproduce::figure::{LinePlot, write_figure};
 use crate::reproduce::format::sig;
 use crate::reproduce::report::report_error;
 use crate::reproduce::table::Table;
@@ -38,13 +41,8 @@ use crate::targets::common::{Done, Experiment, RunCell, by_mode, runs_at, write_
 /// up to (`Q_learn_ER.m` and `Q_learn_PER.m`, line 87 / 97: 19000).
 pub const TOP_UP: usize = 19_000;
 
-/// The thesis's numbers for Fig. 4.4 / Table 4.1.
-const THESIS_TS: f64 = 2610.4;
-const THESIS_NONE: f64 = 122.9;
-const THESIS_RHO: f64 = 0.0065;
 /// Runs of the ablation in full mode.
 pub const ABLATION_FULL_RUNS: u32 = 10;
-const THESIS_SETTINGS: [f64; 6] = [1559.7, 2509.7, 1072.5, 1159.2, 2236.6, 2679.5];
 
 /// The author's reading of F4.4: the published world and replay, with the
 /// thesis's stated alpha 0.3, gamma 0.9 and eps 0.1 (section 4.4.1: "in
@@ -64,6 +62,13 @@ pub fn author_config(mode: Mode) -> (u32, AgentConfig) {
     cfg.replay = ReplayLearnerConfig::published_strategies(TOP_UP);
     cfg.bootstrap_at_goal = true;
     (runs, cfg)
+}
+
+/// The runs and agent of F4.4-author: [`author_config`] with the memory
+/// settings of Table 4.1.
+pub fn navigation_config(mode: Mode) -> (u32, AgentConfig) {
+    let (runs, cfg) = author_config(mode);
+    (runs, with_settings(cfg))
 }
 
 /// [`author_config`] with one more published transition-sequence learner
@@ -207,113 +212,82 @@ pub const DIFFERENCES: [Difference; 11] = [
 ];
 
 /// A variant of the author's reading: `author` or one difference switched.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Variant {
+#[derive(Debug, Clone, PartialEq)]
+struct Variant {
     /// `author`, or the id of the difference switched to the thesis.
-    pub variant: String,
-    /// The world.
-    pub world: NavWorldConfig,
+    variant: String,
+    /// The navigation world (`None` for the mountain car).
+    world: Option<NavWorldConfig>,
+    /// The agent.
+    config: AgentConfig,
 }
 
-/// One cell: a run of one variant.
-pub type Cell = RunCell<AgentConfig, Variant>;
-
-/// The author's reading and, if `ablation`, every single-difference switch.
-fn variants(mode: Mode, ablation: bool) -> Vec<(u32, Variant, AgentConfig)> {
-    let (runs, cfg) = author_config(mode);
-    let base = Variant {
-        variant: "author".into(),
-        world: NavWorldConfig::author(),
+/// The author's reading of `world` and every single-difference switch that
+/// changes its configuration (in the mountain car, which has no published
+/// world, only the replay's differences do).
+fn variants(world: World, mode: Mode) -> (u32, Vec<Variant>) {
+    let (runs, cfg, base_world) = match world {
+        World::Navigation => {
+            let (runs, cfg) = author_config(mode);
+            (runs, cfg, Some(NavWorldConfig::author()))
+        }
+        World::MountainCar => {
+            let (runs, cfg) = mountain_car_base(mode);
+            (runs, cfg, None)
+        }
     };
-    if !ablation {
-        return vec![(runs, base, cfg)];
-    }
     // The ablation is twelve experiments per run: its full mode runs 10
     // runs (the thesis's 50 would take about 7 CPU hours here); the
     // variants share each run's seed, so the rows differ by the switch.
     let runs = by_mode(mode, runs, ABLATION_FULL_RUNS);
-    let mut out = vec![(runs, base.clone(), cfg.clone())];
+    let mut out = vec![Variant {
+        variant: "author".into(),
+        world: base_world.clone(),
+        config: cfg.clone(),
+    }];
     for d in &DIFFERENCES {
-        let (mut w, mut c) = (base.world.clone(), cfg.clone());
+        let mut w = base_world.clone().unwrap_or_else(NavWorldConfig::author);
+        let mut c = cfg.clone();
         (d.apply)(&mut w, &mut c);
-        out.push((
-            runs,
-            Variant {
-                variant: d.id.into(),
-                world: w,
-            },
-            c,
-        ));
+        let world = base_world.as_ref().map(|_| w);
+        if world == base_world && c == cfg {
+            continue;
+        }
+        out.push(Variant {
+            variant: d.id.into(),
+            world,
+            config: c,
+        });
     }
-    out
+    (runs, out)
 }
 
-/// The F4.4 target under the author's reading.
-#[derive(Debug, Clone, Copy)]
-pub struct AuthorNavigation;
-
-/// The F4.4 ablation: the author's reading with one difference at a time
+/// An ablation: the author's reading with one difference at a time
 /// switched to the thesis's.
 #[derive(Debug, Clone, Copy)]
-pub struct NavigationAblation;
-
-/// G_e per learner of one variant's runs (learner order of
-/// [`ReplayLearnerConfig::published_strategies`]) and its rho.
-struct VariantResult {
-    ge: Vec<f64>,
-    updates: Vec<f64>,
-    curves: Vec<Vec<f64>>,
-    rho: f64,
-    runs: usize,
+pub struct Ablation {
+    id: &'static str,
+    title: &'static str,
+    world: World,
 }
 
-fn collect(done: &[&Done<AuthorNavigation>]) -> Result<VariantResult, String> {
-    let runs: Vec<(u32, &SecondaryOutput)> =
-        done.iter().map(|(c, o)| (c.config.episodes, o)).collect();
-    collect_runs(&runs)
-}
+/// The F4.4 ablation (navigation: the published world and replay).
+pub const NAVIGATION_ABLATION: Ablation = Ablation {
+    id: "F4.4-ablation",
+    title: "F4.4 ablation: the author's reading with one difference at a time switched to the thesis's",
+    world: World::Navigation,
+};
 
-/// [`collect`] from (episodes, output) per run.
-fn collect_runs(done: &[(u32, &SecondaryOutput)]) -> Result<VariantResult, String> {
-    let outs: Vec<&SecondaryOutput> = done.iter().map(|(_, o)| *o).collect();
-    let first = outs.first().ok_or("no cells")?;
-    let n = first.returns.len();
-    if outs
-        .iter()
-        .any(|o| o.returns.len() != n || o.updates.len() != n)
-    {
-        return Err("cells with different learner counts".into());
-    }
-    let runs = LearnerRuns {
-        returns: outs.iter().map(|o| o.returns.as_slice()).collect(),
-        updates: outs.iter().map(|o| o.updates.as_slice()).collect(),
-    };
-    let ge = (0..n)
-        .map(|i| mean(outs.iter().map(|o| mean(o.returns[i].iter().copied()))))
-        .collect();
-    let episodes: u64 = done.iter().map(|(e, _)| u64::from(*e)).sum();
-    Ok(VariantResult {
-        ge,
-        updates: runs.mean_updates(n),
-        curves: runs.mean_curves(n),
-        rho: outs.iter().map(|o| o.secondary_episodes).sum::<u64>() as f64 / episodes.max(1) as f64,
-        runs: outs.len(),
-    })
-}
+/// The F4.7 / T4.2 ablation (our mountain car with the published replay:
+/// the replay's differences only).
+pub const MOUNTAIN_CAR_ABLATION: Ablation = Ablation {
+    id: "F4.7-ablation",
+    title: "F4.7 / T4.2 ablation: our mountain car with the author's replay choices, one replay difference at a time switched to the thesis's",
+    world: World::MountainCar,
+};
 
 fn ts_first(ge: &[f64]) -> bool {
     ge[0] > ge[1] && ge[0] > ge[2]
-}
-
-fn grid(mode: Mode) -> Vec<(String, Cell)> {
-    variants(mode, false)
-        .into_iter()
-        .map(|(runs, v, cfg)| (runs, v, with_settings(cfg)))
-        .flat_map(|(runs, v, cfg)| {
-            let prefix = format!("variant={}", v.variant);
-            runs_at(prefix, runs, v, move |_| cfg.clone()).collect::<Vec<_>>()
-        })
-        .collect()
 }
 
 const COMPUTED: &str = "The navigation experiment of Fig. 4.4 as the author's published code runs it \
@@ -327,39 +301,8 @@ const COMPUTED: &str = "The navigation experiment of Fig. 4.4 as the author's pu
     distance 1 of T, -10 otherwise. alpha 0.3, gamma 0.9, eps 0.1 (the thesis's), zero initial values \
     (main.m). rho is the share of behaviour episodes that reach T.";
 
-impl Experiment for AuthorNavigation {
-    type Cell = Cell;
-    type Output = SecondaryOutput;
-    type RunError = AgentError;
-
-    fn id(&self) -> &'static str {
-        "F4.4-author"
-    }
-
-    fn title(&self) -> &'static str {
-        "F4.4 / Table 4.1 under the author's reading: transition-sequence, uniform, prioritized and no replay as the published code runs them"
-    }
-
-    fn reading(&self) -> Option<Reading> {
-        Some(Reading::Author)
-    }
-
-    fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
-        grid(mode)
-    }
-
-    fn run(&self, cell: &Cell, seed: Seed) -> Result<SecondaryOutput, AgentError> {
-        worlds::run_secondary_in(&cell.point.world, &cell.config, seed)
-    }
-
-    fn section(&self, mode: Mode, done: &[Done<Self>], dir: &Path) -> Result<ReportSection, Error> {
-        let (runs, cfg) = author_config(mode);
-        let cfg = with_settings(cfg);
-        let all: Vec<(u32, &SecondaryOutput)> =
-            done.iter().map(|(c, o)| (c.config.episodes, o)).collect();
-        replay_section(&NAVIGATION_SPEC, &cfg, runs, &all, dir)
-    }
-}
+/// What F4.7-author runs.
+const MOUNTAIN_CAR_COMPUTED: &str = "Our mountain car variant and tasks (F4.7; the author published no mountain-car code), with the published replay: transition sequences stored as episode prefixes shorter than m_t and replayed after every step, last transition first, from the oldest stored sequence only; uniform and prioritized replay (|delta| at insertion, never updated) from buffers of 2001 with random eviction, 35 tries at 0.5 per step and a top-up to 19000 updates per episode. Goals terminal for their tasks, evaluation as F4.7's (eq. 3.6, 100 greedy steps). alpha 0.3, gamma 0.9, eps 0.1.";
 
 /// One ablation cell: every variant of one run, computed from the one
 /// seed of the cell, so the variants share their random streams (common
@@ -372,23 +315,24 @@ pub type AblationCell = RunCell<Vec<AblationVariant>>;
 pub struct AblationVariant {
     /// `author`, or the id of the difference switched to the thesis.
     pub variant: String,
-    /// The world.
-    pub world: NavWorldConfig,
+    /// The navigation world (`None`, and no key: the mountain car).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world: Option<NavWorldConfig>,
     /// The agent.
     pub config: AgentConfig,
 }
 
-impl Experiment for NavigationAblation {
+impl Experiment for Ablation {
     type Cell = AblationCell;
     type Output = Vec<SecondaryOutput>;
     type RunError = AgentError;
 
     fn id(&self) -> &'static str {
-        "F4.4-ablation"
+        self.id
     }
 
     fn title(&self) -> &'static str {
-        "F4.4 ablation: the author's reading with one difference at a time switched to the thesis's"
+        self.title
     }
 
     fn reading(&self) -> Option<Reading> {
@@ -396,14 +340,13 @@ impl Experiment for NavigationAblation {
     }
 
     fn grid(&self, mode: Mode) -> Vec<(String, AblationCell)> {
-        let all = variants(mode, true);
-        let runs = all.first().map_or(0, |v| v.0);
+        let (runs, all) = variants(self.world, mode);
         let cell: Vec<AblationVariant> = all
             .into_iter()
-            .map(|(_, v, config)| AblationVariant {
+            .map(|v| AblationVariant {
                 variant: v.variant,
                 world: v.world,
-                config,
+                config: v.config,
             })
             .collect();
         runs_at("", runs, (), |_| cell.clone()).collect()
@@ -412,7 +355,10 @@ impl Experiment for NavigationAblation {
     fn run(&self, cell: &AblationCell, seed: Seed) -> Result<Vec<SecondaryOutput>, AgentError> {
         cell.config
             .iter()
-            .map(|v| worlds::run_secondary_in(&v.world, &v.config, seed))
+            .map(|v| match &v.world {
+                Some(w) => worlds::run_secondary_in(w, &v.config, seed),
+                None => worlds::run_secondary(self.world, &v.config, seed),
+            })
             .collect()
     }
 
@@ -427,32 +373,20 @@ impl Experiment for NavigationAblation {
         let variants = &first.0.config;
         let mut results = Vec::with_capacity(variants.len());
         for (k, v) in variants.iter().enumerate() {
-            let cells: Vec<Done<AuthorNavigation>> = done
-                .iter()
-                .filter_map(|(c, outs)| {
-                    let cell = RunCell {
-                        point: Variant {
-                            variant: v.variant.clone(),
-                            world: v.world.clone(),
-                        },
-                        run: c.run,
-                        config: c.config.get(k)?.config.clone(),
-                    };
-                    Some((cell, outs.get(k)?.clone()))
-                })
-                .collect();
-            if cells.len() != done.len() {
+            let outs: Vec<&SecondaryOutput> =
+                done.iter().filter_map(|(_, outs)| outs.get(k)).collect();
+            if outs.len() != done.len() {
                 return Err(fail(format!("a cell lacks variant {}", v.variant)));
             }
-            let refs: Vec<&Done<AuthorNavigation>> = cells.iter().collect();
-            results.push((v.variant.clone(), collect(&refs).map_err(&fail)?));
+            let r = Replayed::collect(&outs, &v.config).map_err(&fail)?;
+            results.push((v.variant.clone(), r));
         }
-        let base = &results[0].1;
-        let base_order = ts_first(&base.ge);
+        let (runs, base) = (done.len(), &results[0].1);
+        let base_order = ts_first(&base.ge_mean);
         let mut comparison = MdTable::new(
             format!(
-                "G_e of each learner, mean over {} runs x {} episodes per row (every row from the same random streams); each row after the first switches one difference of the author's reading to the thesis's.",
-                base.runs, variants[0].config.episodes
+                "G_e of each learner, mean over {runs} runs x {} episodes per row (every row from the same random streams); each row after the first switches one difference of the author's reading to the thesis's.",
+                variants[0].config.episodes
             ),
             &[
                 "switched to the thesis's reading",
@@ -468,7 +402,8 @@ impl Experiment for NavigationAblation {
         let mut flips = Vec::new();
         for (v, r) in &results {
             let d = DIFFERENCES.iter().find(|d| d.id == v);
-            let first = ts_first(&r.ge);
+            let g = &r.ge_mean;
+            let first = ts_first(g);
             if d.is_some() && first != base_order {
                 flips.push(v.clone());
             }
@@ -477,11 +412,11 @@ impl Experiment for NavigationAblation {
                     format!("{}: {}", d.id, d.thesis)
                 }),
                 d.map_or("-".into(), |d| d.source.into()),
-                sig(r.ge[0], 4),
-                sig(r.ge[1], 4),
-                sig(r.ge[2], 4),
-                sig(r.ge[3], 4),
-                sig(r.rho, 3),
+                sig(g[0], 4),
+                sig(g[1], 4),
+                sig(g[2], 4),
+                sig(g[3], 4),
+                sig(r.rho(), 3),
                 if first { "yes" } else { "no" }.into(),
             ]);
         }
@@ -490,7 +425,7 @@ impl Experiment for NavigationAblation {
         for (i, name) in ["ts", "uniform", "prioritized", "none"].iter().enumerate() {
             columns.push((
                 (*name).into(),
-                results.iter().map(|(_, r)| r.ge[i]).collect(),
+                results.iter().map(|(_, r)| r.ge_mean[i]).collect(),
             ));
         }
         let files = write_series(
@@ -499,8 +434,17 @@ impl Experiment for NavigationAblation {
             "ablation_ge",
             Table::from_named_columns(&columns),
         )?;
+        let (reading, computed) = match self.world {
+            World::Navigation => ("author's reading", COMPUTED),
+            World::MountainCar => (
+                "author's replay choices in our mountain car",
+                MOUNTAIN_CAR_COMPUTED,
+            ),
+        };
         let claims = vec![Claim::new(
-            "transition sequences accumulate higher secondary returns than uniform and prioritized replay (author's reading, the ablation's first row)",
+            format!(
+                "transition sequences accumulate higher secondary returns than uniform and prioritized replay ({reading}, the ablation's first row)"
+            ),
             "G_e(TS) exceeds both in the first row; the evidence names the single switches that flip the order",
             base_order,
             if flips.is_empty() {
@@ -513,12 +457,12 @@ impl Experiment for NavigationAblation {
             id: self.id().into(),
             title: self.title().into(),
             computed: format!(
-                "{COMPUTED} Each further row starts from that reading and switches one difference to the thesis's \
+                "{computed} Each further row starts from that reading and switches one difference to the thesis's \
                  reading (docs/thesis-map.md, \"Readings\"); rows whose order of TS against the best of uniform \
                  and prioritized differs from the first row's name a difference that decides the claim. The \
                  variants of a run share its seed. Row order in ablation_ge.csv: as in the table."
             ),
-            runs: format!("{} variants x {} runs", results.len(), base.runs),
+            runs: format!("{} variants x {runs} runs", results.len()),
             comparison,
             tables: vec![],
             claims,
@@ -528,48 +472,28 @@ impl Experiment for NavigationAblation {
     }
 }
 
-/// What a section of the author's reading reports about one world.
-pub(crate) struct SectionSpec {
-    id: &'static str,
-    title: &'static str,
-    figure: &'static str,
-    computed: &'static str,
-    ts: f64,
-    none: f64,
-    settings: [f64; 6],
-    rho: f64,
-    scale: &'static str,
-}
-
-const NAVIGATION_SPEC: SectionSpec = SectionSpec {
-    id: "F4.4-author",
-    title: "F4.4 / Table 4.1 under the author's reading: transition-sequence, uniform, prioritized and no replay as the published code runs them",
-    figure: "fig4_4_author.svg",
-    computed: COMPUTED,
-    ts: THESIS_TS,
-    none: THESIS_NONE,
-    settings: THESIS_SETTINGS,
-    rho: THESIS_RHO,
-    scale: "50 x 1000",
-};
-
-pub(crate) fn replay_section(
-    spec: &SectionSpec,
+/// The section of a target of the author's reading (F4.4-author,
+/// F4.7-author): the thesis's G_e beside ours per learner, rho, the claims
+/// of Tables 4.1 / 4.2, the curves and their series.
+pub(super) fn replay_section(
+    target: &ReplayTarget,
+    r: &Replayed,
     cfg: &AgentConfig,
     runs: u32,
-    all: &[(u32, &SecondaryOutput)],
     dir: &Path,
 ) -> Result<ReportSection, Error> {
-    let r = collect_runs(all).map_err(report_error(spec.id))?;
-    let names: Vec<String> = cfg.replay.iter().map(|l| l.name.clone()).collect();
+    let (id, title, _) = target.names();
+    let th = target.thesis_numbers();
+    let scale = format!("{} x {}", th.scale.0, th.scale.1);
+    let done_runs = r.runs;
     let mut comparison = MdTable::new(
         format!(
             "G_e (mean over the evaluated episodes, every {}, of the secondary task's g_k, eq. 3.6 as calcret.m: {} trials x 100 greedy steps), mean over {} runs x {} episodes (thesis: {}); replay updates per run.",
             worlds::eval_every(cfg),
             cfg.eval.trials,
-            r.runs,
+            done_runs,
             cfg.episodes,
-            spec.scale
+            scale
         ),
         &[
             "learner",
@@ -578,132 +502,50 @@ pub(crate) fn replay_section(
             "replay updates per run",
         ],
     );
-    for (i, name) in names.iter().enumerate() {
+    for (i, name) in r.names.iter().enumerate() {
         let thesis = match i {
-            0 => spec.ts.to_string(),
-            3 => spec.none.to_string(),
+            0 => th.ts.to_string(),
+            3 => th.none.to_string(),
             1 | 2 => "figure only".into(),
-            _ => spec.settings[i - 4].to_string(),
+            _ => th.settings[i - 4].to_string(),
         };
         comparison.push(vec![
             name.clone(),
             thesis,
-            sig(r.ge[i], 4),
+            sig(r.ge_mean[i], 4),
             sig(r.updates[i], 3),
         ]);
     }
     comparison.push(vec![
         "difficulty ratio rho (share of behaviour episodes that reach T)".into(),
-        spec.rho.to_string(),
-        sig(r.rho, 3),
-        format!("{} episodes", r.runs as u64 * u64::from(cfg.episodes)),
+        th.rho.to_string(),
+        sig(r.rho(), 3),
+        format!("{} episodes", r.episodes_run),
     ]);
-    let g = &r.ge;
-    let close = g.iter().any(|&x| x > g[3])
-        && (g[1] - g[2]).abs() <= 0.2 * g[1].abs().max(g[2].abs()).max(1.0);
-    let claims = vec![
-        Claim::new(
-            "transition sequences accumulate higher secondary returns than the other replay approaches (author's reading)",
-            "G_e(TS) exceeds G_e(uniform) and G_e(prioritized)",
-            ts_first(g),
-            format!(
-                "TS {} / uniform {} / prioritized {}",
-                sig(g[0], 4),
-                sig(g[1], 4),
-                sig(g[2], 4)
-            ),
-        ),
-        Claim::new(
-            "uniform and prioritized replay are nearly equivalent (author's reading)",
-            "some learner beats no replay, and their G_e differ by at most 20 % of the larger",
-            close,
-            format!("uniform {} / prioritized {}", sig(g[1], 4), sig(g[2], 4)),
-        ),
-        Claim::new(
-            "every replay approach beats Q-learning without replay (author's reading)",
-            "G_e of TS, uniform and prioritized each exceed G_e without replay",
-            g[0] > g[3] && g[1] > g[3] && g[2] > g[3],
-            format!("none {}", sig(g[3], 4)),
-        ),
-        Claim::new(
-            "performance is most sensitive to m_t: larger m_t, higher returns (author's reading)",
-            "G_e(mt = 10) < G_e(mt = 100) < G_e(mt = 1000)",
-            g[6] < g[7] && g[7] < g[0],
-            format!(
-                "mt 10 / 100 / 1000: {} / {} / {}",
-                sig(g[6], 4),
-                sig(g[7], 4),
-                sig(g[0], 4)
-            ),
-        ),
-        Claim::new(
-            "n_v has no noticeable influence (author's reading)",
-            "some learner beats no replay, and G_e for nv = 10, 50, 100 lie within 15 % of each other",
-            {
-                let (lo, hi) = agents::stats::min_max([g[8], g[0], g[9]]);
-                g.iter().any(|&x| x > g[3]) && hi - lo <= 0.15 * hi.abs().max(1.0)
-            },
-            format!(
-                "nv 10 / 50 / 100: {} / {} / {}",
-                sig(g[8], 4),
-                sig(g[0], 4),
-                sig(g[9], 4)
-            ),
-        ),
-    ];
-    let evals = r.curves.first().map_or(0, Vec::len);
-    let every = worlds::eval_every(cfg) as usize;
-    let xs: Vec<f64> = (1..=evals).map(|e| (e * every) as f64).collect();
-    let mut columns: Vec<(String, Vec<f64>)> = vec![("episode".into(), xs.clone())];
-    for (name, c) in names.iter().zip(&r.curves) {
-        columns.push((column_name(name), c.clone()));
-    }
-    let files = write_series(
-        spec.id,
-        dir,
-        "secondary_returns",
-        Table::from_named_columns(&columns),
-    )?;
-    let plot = LinePlot::new(
-        format!("{}, author's reading: secondary returns", spec.id),
-        "episode",
-        "average secondary return g_k",
-        learner_lines(&names[..4], &r.curves[..4], &xs),
-    );
-    let figure = write_figure(
-        dir,
-        spec.figure,
-        format!(
-            "secondary task's g_k per episode under the author's reading, mean over {runs} runs"
-        ),
-        &[plot],
-        (720, 460),
-    )?;
     Ok(ReportSection {
-        id: spec.id.into(),
-        title: spec.title.into(),
-        computed: spec.computed.into(),
+        id: id.into(),
+        title: title.into(),
+        computed: match target.world() {
+            World::Navigation => COMPUTED,
+            World::MountainCar => MOUNTAIN_CAR_COMPUTED,
+        }
+        .into(),
         runs: format!(
             "{} runs x {} episodes (thesis: {})",
-            r.runs, cfg.episodes, spec.scale
+            done_runs, cfg.episodes, scale
         ),
         comparison,
         tables: vec![],
-        claims,
-        figures: vec![figure],
-        files,
+        claims: r.claims(Reading::Author),
+        figures: vec![r.write_figure(target, runs, dir)?],
+        files: r.write_series(id, dir)?,
     })
 }
 
-/// F4.7 / Table 4.2 with the author's replay choices: there is no
-/// published mountain-car code, so the world, its tasks and its evaluation
-/// stay ours (F4.7's), and only the replay is the published one
-/// ([`ReplayLearnerConfig::published_strategies`], the memory settings as
-/// published transition sequences).
-#[derive(Debug, Clone, Copy)]
-pub struct AuthorMountainCar;
-
-fn mountain_car_config(mode: Mode) -> (u32, AgentConfig) {
+/// The runs and agent of the mountain car with the author's replay
+/// choices, before the memory settings: our world's episodes, step limit
+/// and evaluation (F4.7's), the published strategies.
+fn mountain_car_base(mode: Mode) -> (u32, AgentConfig) {
     let (runs, episodes, trials, every) = by_mode(mode, (2, 100, 20, 5), (50, 5000, 100, 25));
     let mut cfg = AgentConfig::new(worlds::learner(), 0.1, episodes, 2000);
     cfg.eval = EvalConfig {
@@ -712,53 +554,14 @@ fn mountain_car_config(mode: Mode) -> (u32, AgentConfig) {
         schedule: EvalSchedule::Every(every),
     };
     cfg.replay = ReplayLearnerConfig::published_strategies(TOP_UP);
-    (runs, with_settings(cfg))
+    (runs, cfg)
 }
 
-const MOUNTAIN_CAR_SPEC: SectionSpec = SectionSpec {
-    id: "F4.7-author",
-    title: "F4.7 / Table 4.2 with the author's replay choices (our mountain car: no published code)",
-    figure: "fig4_7_author.svg",
-    computed: "Our mountain car variant and tasks (F4.7; the author published no mountain-car code), with the published replay: transition sequences stored as episode prefixes shorter than m_t and replayed after every step, last transition first, from the oldest stored sequence only; uniform and prioritized replay (|delta| at insertion, never updated) from buffers of 2001 with random eviction, 35 tries at 0.5 per step and a top-up to 19000 updates per episode. Goals terminal for their tasks, evaluation as F4.7's (eq. 3.6, 100 greedy steps). alpha 0.3, gamma 0.9, eps 0.1.",
-    ts: 229.9,
-    none: 132.9,
-    settings: [221.0, 225.1, 129.9, 190.5, 225.6, 228.4],
-    rho: 0.0354,
-    scale: "50 x 5000",
-};
-
-impl Experiment for AuthorMountainCar {
-    type Cell = RunCell<AgentConfig>;
-    type Output = SecondaryOutput;
-    type RunError = AgentError;
-
-    fn id(&self) -> &'static str {
-        MOUNTAIN_CAR_SPEC.id
-    }
-
-    fn title(&self) -> &'static str {
-        MOUNTAIN_CAR_SPEC.title
-    }
-
-    fn reading(&self) -> Option<Reading> {
-        Some(Reading::Author)
-    }
-
-    fn grid(&self, mode: Mode) -> Vec<(String, RunCell<AgentConfig>)> {
-        let (runs, cfg) = mountain_car_config(mode);
-        runs_at("", runs, (), |_| cfg.clone()).collect()
-    }
-
-    fn run(&self, cell: &RunCell<AgentConfig>, seed: Seed) -> Result<SecondaryOutput, AgentError> {
-        worlds::run_secondary(worlds::World::MountainCar, &cell.config, seed)
-    }
-
-    fn section(&self, mode: Mode, done: &[Done<Self>], dir: &Path) -> Result<ReportSection, Error> {
-        let (runs, cfg) = mountain_car_config(mode);
-        let all: Vec<(u32, &SecondaryOutput)> =
-            done.iter().map(|(c, o)| (c.config.episodes, o)).collect();
-        replay_section(&MOUNTAIN_CAR_SPEC, &cfg, runs, &all, dir)
-    }
+/// The runs and agent of F4.7-author: `mountain_car_base` with the
+/// memory settings of Table 4.2 as published transition sequences.
+pub fn mountain_car_config(mode: Mode) -> (u32, AgentConfig) {
+    let (runs, cfg) = mountain_car_base(mode);
+    (runs, with_settings(cfg))
 }
 
 #[cfg(test)]
@@ -767,7 +570,7 @@ mod tests {
 
     #[test]
     fn every_difference_changes_the_cell_and_ids_are_valid() {
-        let cells = NavigationAblation.grid(Mode::Quick);
+        let cells = NAVIGATION_ABLATION.grid(Mode::Quick);
         let variants = &cells[0].1.config;
         assert_eq!(variants.len(), DIFFERENCES.len() + 1);
         for v in &variants[1..] {
@@ -785,13 +588,53 @@ mod tests {
                 "{id}"
             );
         }
-        for (id, _) in &AuthorNavigation.grid(Mode::Full) {
+        for (id, _) in &super::super::f4_4::NAVIGATION_AUTHOR.grid(Mode::Full) {
             assert_eq!(
                 crate::reproduce::target::validate_cell_id(id),
                 Ok(()),
                 "{id}"
             );
         }
+    }
+
+    #[test]
+    fn the_mountain_car_ablation_switches_the_replay_differences_only() {
+        let cells = MOUNTAIN_CAR_ABLATION.grid(Mode::Full);
+        assert_eq!(cells.len() as u32, ABLATION_FULL_RUNS);
+        let variants = &cells[0].1.config;
+        let ids: Vec<&str> = variants.iter().map(|v| v.variant.as_str()).collect();
+        assert_eq!(
+            ids,
+            [
+                "author",
+                "buffer-size",
+                "replay-timing",
+                "per-rule",
+                "ts-sources",
+                "ts-algorithm"
+            ]
+        );
+        for v in variants {
+            assert!(v.world.is_none(), "{}", v.variant);
+            assert!(v.config.check().is_ok(), "{}", v.variant);
+            assert_eq!(v.config.episodes, 5000);
+        }
+        // The base is F4.7-author's agent without the memory settings.
+        let (_, full) = mountain_car_config(Mode::Full);
+        assert_eq!(variants[0].config.replay[..], full.replay[..4]);
+        // No world key in the cells of the mountain car.
+        let json = serde_json::to_value(&cells[0].1).expect("json");
+        assert!(json["config"][0].get("world").is_none());
+    }
+
+    #[test]
+    fn navigation_ablation_cells_keep_their_world_key() {
+        let cells = NAVIGATION_ABLATION.grid(Mode::Quick);
+        let json = serde_json::to_value(&cells[0].1).expect("json");
+        let expected = serde_json::to_value(NavWorldConfig::author()).expect("json");
+        assert_eq!(json["config"][0]["world"], expected);
+        let back: AblationCell = serde_json::from_value(json).expect("parse");
+        assert_eq!(back, cells[0].1);
     }
 
     #[test]

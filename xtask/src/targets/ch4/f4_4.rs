@@ -2,7 +2,8 @@
 //! secondary task learned off policy with transition sequences, uniform,
 //! prioritized and no replay at equal replay budgets, and G_e for each
 //! memory setting (thesis Fig. 4.4 and 4.7, Tables 4.1 and 4.2). One target
-//! type serves both worlds.
+//! type serves both worlds under both readings (F4.4, F4.4-author, F4.7,
+//! F4.7-author).
 
 use std::path::Path;
 
@@ -11,6 +12,8 @@ use rl_core::seed::Seed;
 use agents::secondary::SecondaryOutput;
 use agents::stats::{mean, min_max};
 use agents::{AgentConfig, AgentError, EvalConfig, EvalSchedule};
+use evobot_sim::nav_grid::NavWorldConfig;
+use serde::{Deserialize, Serialize};
 
 use super::learners::{LearnerRuns, column_name, learner_lines};
 use super::worlds::{self, DEFAULT_MEMORY, Memory, World};
@@ -19,7 +22,7 @@ use crate::reproduce::figure::{LinePlot, write_figure};
 use crate::reproduce::format::sig;
 use crate::reproduce::report::report_error;
 use crate::reproduce::table::Table;
-use crate::reproduce::{Claim, FigureRef, MdTable, Mode, ReportSection};
+use crate::reproduce::{Claim, FigureRef, MdTable, Mode, Reading, ReportSection};
 use crate::targets::common::{Done, Experiment, RunCell, runs_at, write_series};
 
 /// Table 4.1's and 4.2's settings beyond the default (mb = mt = 1000, nv = 50).
@@ -71,15 +74,37 @@ pub struct Thesis {
     pub scale: (u32, u32),
 }
 
-/// The F4.4 / T4.1 and F4.7 / T4.2 targets.
+/// The F4.4 / T4.1 and F4.7 / T4.2 targets, each under one reading: the
+/// thesis's (our worlds and Alg. 3-5 at equal budgets) or the author's
+/// (the published replay, and for the navigation world the published world;
+/// see [`super::author`]).
 #[derive(Debug, Clone, Copy)]
 pub struct ReplayTarget {
     id: &'static str,
     title: &'static str,
     figure: &'static str,
     world: World,
+    reading: Reading,
     thesis: Thesis,
 }
+
+/// The thesis's Table 4.1 (and Fig. 4.4's rho).
+const TABLE_4_1: Thesis = Thesis {
+    ts: 2610.4,
+    none: 122.9,
+    settings: [1559.7, 2509.7, 1072.5, 1159.2, 2236.6, 2679.5],
+    rho: 0.0065,
+    scale: (50, 1000),
+};
+
+/// The thesis's Table 4.2 (and Fig. 4.7's rho).
+const TABLE_4_2: Thesis = Thesis {
+    ts: 229.9,
+    none: 132.9,
+    settings: [221.0, 225.1, 129.9, 190.5, 225.6, 228.4],
+    rho: 0.0354,
+    scale: (50, 5000),
+};
 
 /// F4.4 with T4.1: the navigation world.
 pub const NAVIGATION: ReplayTarget = ReplayTarget {
@@ -87,13 +112,8 @@ pub const NAVIGATION: ReplayTarget = ReplayTarget {
     title: "navigation secondary task with transition-sequence, uniform, prioritized and no replay (Fig. 4.4) and G_e per memory setting (Table 4.1)",
     figure: "fig4_4.svg",
     world: World::Navigation,
-    thesis: Thesis {
-        ts: 2610.4,
-        none: 122.9,
-        settings: [1559.7, 2509.7, 1072.5, 1159.2, 2236.6, 2679.5],
-        rho: 0.0065,
-        scale: (50, 1000),
-    },
+    reading: Reading::Thesis,
+    thesis: TABLE_4_1,
 };
 
 /// F4.7 with T4.2: the mountain car variant.
@@ -102,17 +122,44 @@ pub const MOUNTAIN_CAR: ReplayTarget = ReplayTarget {
     title: "mountain car secondary task with transition-sequence, uniform, prioritized and no replay (Fig. 4.7) and G_e per memory setting (Table 4.2)",
     figure: "fig4_7.svg",
     world: World::MountainCar,
-    thesis: Thesis {
-        ts: 229.9,
-        none: 132.9,
-        settings: [221.0, 225.1, 129.9, 190.5, 225.6, 228.4],
-        rho: 0.0354,
-        scale: (50, 5000),
-    },
+    reading: Reading::Thesis,
+    thesis: TABLE_4_2,
+};
+
+/// F4.4 with T4.1 under the author's reading: the published world and
+/// replay ([`super::author::navigation_config`]).
+pub const NAVIGATION_AUTHOR: ReplayTarget = ReplayTarget {
+    id: "F4.4-author",
+    title: "F4.4 / Table 4.1 under the author's reading: transition-sequence, uniform, prioritized and no replay as the published code runs them",
+    figure: "fig4_4_author.svg",
+    world: World::Navigation,
+    reading: Reading::Author,
+    thesis: TABLE_4_1,
+};
+
+/// F4.7 with T4.2 under the author's replay choices: there is no published
+/// mountain-car code, so the world, its tasks and its evaluation stay
+/// ours, and only the replay is the published one
+/// ([`super::author::mountain_car_config`]).
+pub const MOUNTAIN_CAR_AUTHOR: ReplayTarget = ReplayTarget {
+    id: "F4.7-author",
+    title: "F4.7 / Table 4.2 with the author's replay choices (our mountain car: no published code)",
+    figure: "fig4_7_author.svg",
+    world: World::MountainCar,
+    reading: Reading::Author,
+    thesis: TABLE_4_2,
 };
 
 impl ReplayTarget {
     fn config(&self, mode: Mode) -> (u32, AgentConfig) {
+        match (self.reading, self.world) {
+            (Reading::Author, World::Navigation) => super::author::navigation_config(mode),
+            (Reading::Author, World::MountainCar) => super::author::mountain_car_config(mode),
+            (Reading::Thesis, _) => self.thesis_config(mode),
+        }
+    }
+
+    fn thesis_config(&self, mode: Mode) -> (u32, AgentConfig) {
         // The mountain car runs 5000 episodes in the thesis; evaluating all
         // eleven learners after every one of them would cost 5.5e8 greedy
         // steps per run, so its full mode evaluates every 25th episode.
@@ -131,10 +178,54 @@ impl ReplayTarget {
         cfg.replay = worlds::secondary_learners(100_000, &SETTINGS, true);
         (runs, cfg)
     }
+
+    /// The world of the author's reading's navigation cells (the published
+    /// one); `None` for our worlds.
+    fn world_point(&self) -> (String, WorldPoint) {
+        match (self.reading, self.world) {
+            (Reading::Author, World::Navigation) => (
+                "variant=author".into(),
+                WorldPoint {
+                    variant: Some("author".into()),
+                    world: Some(NavWorldConfig::author()),
+                },
+            ),
+            _ => (String::new(), WorldPoint::default()),
+        }
+    }
+
+    /// The thesis's numbers for this world.
+    pub(super) fn thesis_numbers(&self) -> &Thesis {
+        &self.thesis
+    }
+
+    /// The world.
+    pub(super) fn world(&self) -> World {
+        self.world
+    }
+
+    /// The report's id, title and figure file.
+    pub(super) fn names(&self) -> (&'static str, &'static str, &'static str) {
+        (self.id, self.title, self.figure)
+    }
+}
+
+/// Where a run happens: our world of the target (no keys), or, for the
+/// author's reading of the navigation experiment, the published world
+/// (the keys `variant` and `world`, as the cells of F4.4-author have always
+/// had them).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct WorldPoint {
+    /// `author` for the published world.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub variant: Option<String>,
+    /// The navigation world, if not our world of the target.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world: Option<NavWorldConfig>,
 }
 
 /// One cell: a run.
-pub type Cell = RunCell<AgentConfig>;
+pub type Cell = RunCell<AgentConfig, WorldPoint>;
 
 /// G_e: the mean of the evaluated returns.
 fn ge(v: &[f64]) -> f64 {
@@ -154,23 +245,30 @@ impl Experiment for ReplayTarget {
         self.title
     }
 
-    fn reading(&self) -> Option<crate::reproduce::Reading> {
-        Some(crate::reproduce::Reading::Thesis)
+    fn reading(&self) -> Option<Reading> {
+        Some(self.reading)
     }
 
     fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
         let (runs, cfg) = self.config(mode);
-        runs_at("", runs, (), |_| cfg.clone()).collect()
+        let (prefix, point) = self.world_point();
+        runs_at(prefix, runs, point, |_| cfg.clone()).collect()
     }
 
     fn run(&self, cell: &Cell, seed: Seed) -> Result<SecondaryOutput, AgentError> {
-        worlds::run_secondary(self.world, &cell.config, seed)
+        match &cell.point.world {
+            Some(w) => worlds::run_secondary_in(w, &cell.config, seed),
+            None => worlds::run_secondary(self.world, &cell.config, seed),
+        }
     }
 
     fn section(&self, mode: Mode, done: &[Done<Self>], dir: &Path) -> Result<ReportSection, Error> {
         let (runs, cfg) = self.config(mode);
         let outs: Vec<&SecondaryOutput> = done.iter().map(|(_, o)| o).collect();
         let r = Replayed::collect(&outs, &cfg).map_err(report_error(self.id))?;
+        if self.reading == Reading::Author {
+            return super::author::replay_section(self, &r, &cfg, runs, dir);
+        }
         let th = self.thesis;
         Ok(ReportSection {
             id: self.id().into(),
@@ -182,7 +280,7 @@ impl Experiment for ReplayTarget {
             ),
             comparison: r.comparison(&th, runs, &cfg),
             tables: vec![],
-            claims: r.claims(),
+            claims: r.claims(Reading::Thesis),
             figures: vec![r.write_figure(self, runs, dir)?],
             files: r.write_series(self.id, dir)?,
         })
@@ -218,29 +316,31 @@ impl ReplayTarget {
     }
 }
 
-/// What the runs of one world measured, per learner (in the order of
-/// [`worlds::secondary_learners`]) and for the behaviour.
-struct Replayed {
+/// What the runs of one world measured, per learner (in the order of the
+/// configuration's learners) and for the behaviour.
+pub(super) struct Replayed {
     /// The learners' names.
-    names: Vec<String>,
+    pub(super) names: Vec<String>,
+    /// Runs.
+    pub(super) runs: usize,
     /// Per learner, G_e averaged over the runs.
-    ge_mean: Vec<f64>,
+    pub(super) ge_mean: Vec<f64>,
     /// Per learner, the mean learning curve.
-    curve: Vec<Vec<f64>>,
+    pub(super) curve: Vec<Vec<f64>>,
     /// The episodes at which the curves were evaluated.
-    episodes_axis: Vec<f64>,
+    pub(super) episodes_axis: Vec<f64>,
     /// Per learner, the mean replay updates per run.
-    updates: Vec<f64>,
+    pub(super) updates: Vec<f64>,
     /// Behaviour steps in all, and those that reached T.
-    steps: u64,
-    hits: u64,
+    pub(super) steps: u64,
+    pub(super) hits: u64,
     /// Behaviour episodes that reached T, and episodes in all.
-    hit_episodes: u64,
-    episodes_run: u64,
+    pub(super) hit_episodes: u64,
+    pub(super) episodes_run: u64,
 }
 
 impl Replayed {
-    fn collect(outs: &[&SecondaryOutput], cfg: &AgentConfig) -> Result<Self, String> {
+    pub(super) fn collect(outs: &[&SecondaryOutput], cfg: &AgentConfig) -> Result<Self, String> {
         let names: Vec<String> = cfg.replay.iter().map(|l| l.name.clone()).collect();
         if outs.is_empty() {
             return Err("no cells".into());
@@ -276,6 +376,7 @@ impl Replayed {
             hits: outs.iter().map(|o| o.secondary_hits).sum(),
             hit_episodes: outs.iter().map(|o| o.secondary_episodes).sum(),
             episodes_run: outs.len() as u64 * u64::from(cfg.episodes),
+            runs: outs.len(),
             names,
         })
     }
@@ -332,9 +433,20 @@ impl Replayed {
         comparison
     }
 
+    /// The difficulty ratio rho: the share of behaviour episodes that
+    /// reached T.
+    pub(super) fn rho(&self) -> f64 {
+        self.hit_episodes as f64 / self.episodes_run.max(1) as f64
+    }
+
     /// TS beats the other replays, uniform ~ prioritized, replay beats none,
-    /// m_t matters and n_v does not.
-    fn claims(&self) -> Vec<Claim> {
+    /// m_t matters and n_v does not; under `reading` (the author's
+    /// statements say so).
+    pub(super) fn claims(&self, reading: Reading) -> Vec<Claim> {
+        let said = |s: &str| match reading {
+            Reading::Thesis => s.to_string(),
+            Reading::Author => format!("{s} (author's reading)"),
+        };
         let g = &self.ge_mean;
         let (ts, uni, per, none) = (g[0], g[1], g[2], g[3]);
         // If no learner ever did better than a learner that never saw the
@@ -345,7 +457,10 @@ impl Replayed {
         let (lo, hi) = min_max([g[8], ts, g[9]]);
         vec![
             Claim::new(
-                "transition sequences accumulate higher secondary returns than the other replay approaches at the same number of replay updates",
+                match reading {
+                    Reading::Thesis => "transition sequences accumulate higher secondary returns than the other replay approaches at the same number of replay updates".to_string(),
+                    Reading::Author => said("transition sequences accumulate higher secondary returns than the other replay approaches"),
+                },
                 "G_e(TS) exceeds G_e(uniform) and G_e(prioritized)",
                 ts > uni && ts > per,
                 format!(
@@ -356,19 +471,19 @@ impl Replayed {
                 ),
             ),
             Claim::new(
-                "uniform and prioritized replay are nearly equivalent",
+                said("uniform and prioritized replay are nearly equivalent"),
                 "some learner beats no replay, and their G_e differ by at most 20 % of the larger",
                 close,
                 format!("uniform {} / prioritized {}", sig(uni, 4), sig(per, 4)),
             ),
             Claim::new(
-                "every replay approach beats Q-learning without replay",
+                said("every replay approach beats Q-learning without replay"),
                 "G_e of TS, uniform and prioritized each exceed G_e without replay",
                 ts > none && uni > none && per > none,
                 format!("none {}", sig(none, 4)),
             ),
             Claim::new(
-                "performance is most sensitive to m_t: larger m_t, higher returns",
+                said("performance is most sensitive to m_t: larger m_t, higher returns"),
                 "G_e(mt = 10) < G_e(mt = 100) < G_e(mt = 1000)",
                 g[6] < g[7] && g[7] < ts,
                 format!(
@@ -379,7 +494,7 @@ impl Replayed {
                 ),
             ),
             Claim::new(
-                "n_v has no noticeable influence",
+                said("n_v has no noticeable influence"),
                 "some learner beats no replay, and G_e for nv = 10, 50, 100 lie within 15 % of each other",
                 learned && hi - lo <= 0.15 * hi.abs().max(1.0),
                 format!(
@@ -393,7 +508,7 @@ impl Replayed {
     }
 
     /// `secondary_returns.csv` and `.json`: every learner's mean curve.
-    fn write_series(&self, target: &str, dir: &Path) -> Result<Vec<String>, Error> {
+    pub(super) fn write_series(&self, target: &str, dir: &Path) -> Result<Vec<String>, Error> {
         let mut columns: Vec<(String, Vec<f64>)> =
             vec![("episode".into(), self.episodes_axis.clone())];
         for (name, curve) in self.names.iter().zip(&self.curve) {
@@ -408,26 +523,32 @@ impl Replayed {
     }
 
     /// Fig. 4.4 / 4.7: the mean curves of the four compared strategies.
-    fn write_figure(
+    pub(super) fn write_figure(
         &self,
         target: &ReplayTarget,
         runs: u32,
         dir: &Path,
     ) -> Result<FigureRef, Error> {
+        let (title, caption) = match target.reading {
+            Reading::Thesis => (
+                format!("{}: secondary returns", target.id),
+                format!(
+                    "secondary task's g_k per episode, mean over {runs} runs, at equal replay budgets"
+                ),
+            ),
+            Reading::Author => (
+                format!("{}, author's reading: secondary returns", target.id),
+                format!(
+                    "secondary task's g_k per episode under the author's reading, mean over {runs} runs"
+                ),
+            ),
+        };
         let plot = LinePlot::new(
-            format!("{}: secondary returns", target.id),
+            title,
             "episode",
             "average secondary return g_k",
             learner_lines(&self.names[..4], &self.curve[..4], &self.episodes_axis),
         );
-        write_figure(
-            dir,
-            target.figure,
-            format!(
-                "secondary task's g_k per episode, mean over {runs} runs, at equal replay budgets"
-            ),
-            &[plot],
-            (720, 460),
-        )
+        write_figure(dir, target.figure, caption, &[plot], (720, 460))
     }
 }

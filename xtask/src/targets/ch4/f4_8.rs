@@ -13,6 +13,7 @@ use std::time::Instant;
 
 use agents::stats::{LinearFit, linear_fit, mean, mean_sd};
 use agents::{AgentConfig, AgentError, EvalSchedule};
+use evobot_sim::nav_grid::NavWorldConfig;
 use replay::ReplayOrder;
 use rl_core::seed::Seed;
 use serde::{Deserialize, Serialize};
@@ -23,7 +24,7 @@ use crate::reproduce::figure::{Colour, LinePlot, Series, write_figure, xy};
 use crate::reproduce::format::sig;
 use crate::reproduce::report::report_error;
 use crate::reproduce::table::Table;
-use crate::reproduce::{Claim, FigureRef, MdTable, Mode, ReportSection};
+use crate::reproduce::{Claim, FigureRef, MdTable, Mode, Reading, ReportSection};
 use crate::targets::common::{Done, Experiment, by_mode, run_id, write_series};
 
 /// Sequence lengths m (= m_b = m_t) timed.
@@ -32,9 +33,12 @@ pub const LENGTHS: [usize; 5] = [10, 100, 500, 1000, 2000];
 /// The thesis's time per episode at length 2000, seconds (read off Fig. 4.8).
 const THESIS_S_AT_2000: f64 = 750.0;
 
-/// The F4.8 target.
+/// The F4.8 target under one reading: the thesis's (episode-end replay
+/// of Alg. 5 in our navigation world, against m = m_b = m_t) or the
+/// author's (the published per-step replay of `Q_learn.m` in the published
+/// world, against m_b + m_t as `comput_time.m` plots it).
 #[derive(Debug, Clone, Copy)]
-pub struct ReplayTiming;
+pub struct ReplayTiming(pub Reading);
 
 /// One cell: one run at one length.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -43,15 +47,21 @@ pub struct Cell {
     pub run: u32,
     /// m_b = m_t.
     pub length: usize,
+    /// The world of the author's reading (`None`: the thesis's
+    /// [`NavGrid::thesis`](evobot_sim::nav_grid::NavGrid::thesis), and no
+    /// key in the cell's JSON, so the thesis cells keep their cache keys).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub world: Option<NavWorldConfig>,
     /// The agent: every hyperparameter of the run.
     pub agent: AgentConfig,
 }
 
 impl Cell {
-    /// Run `run` at length `length`: the ch. 4 learning rule, eps 0.1 on
-    /// the primary task, one transition-sequence learner of the secondary
-    /// task with m_b = m_t = `length` and the default n_v, no evaluation.
-    fn new(run: u32, length: usize, episodes: u32, max_steps: u32) -> Self {
+    /// Run `run` at length `length` under the thesis's reading: the ch. 4
+    /// learning rule, eps 0.1 on the primary task, one transition-sequence
+    /// learner of the secondary task with m_b = m_t = `length` and the
+    /// default n_v, no evaluation.
+    fn thesis(run: u32, length: usize, episodes: u32, max_steps: u32) -> Self {
         let mut agent = AgentConfig::new(worlds::learner(), 0.1, episodes, max_steps);
         agent.eval.schedule = EvalSchedule::At(vec![]);
         agent.replay = vec![worlds::sequences(
@@ -63,7 +73,36 @@ impl Cell {
             },
             ReplayOrder::Forward,
         )];
-        Cell { run, length, agent }
+        Cell {
+            run,
+            length,
+            world: None,
+            agent,
+        }
+    }
+
+    /// Run `run` at length `length` under the author's reading: the agent
+    /// of F4.4-author with one published transition-sequence learner
+    /// (`act_mem` = `targ_pol_mem` = `length`), in the published world.
+    fn author(run: u32, length: usize, episodes: u32) -> Self {
+        let (_, mut agent) = super::author::author_config(Mode::Full);
+        agent.episodes = episodes;
+        agent.eval.schedule = EvalSchedule::At(vec![]);
+        agent.replay = vec![agents::ReplayLearnerConfig::at_episode_end(
+            "transition sequences",
+            agents::ReplayConfig::StepSequences(replay::StepSequenceParams {
+                m_b: length,
+                m_t: length,
+                ..replay::StepSequenceParams::published()
+            }),
+            agents::BudgetRule::Updates(0),
+        )];
+        Cell {
+            run,
+            length,
+            world: Some(NavWorldConfig::author()),
+            agent,
+        }
     }
 }
 
@@ -80,7 +119,13 @@ pub struct Timing {
 }
 
 fn run(c: &Cell, seed: Seed) -> Result<Timing, AgentError> {
-    worlds::with_navigation_run(&c.agent, seed, |run| time_episodes(run, c.agent.episodes))
+    let episodes = c.agent.episodes;
+    match &c.world {
+        None => worlds::with_navigation_run(&c.agent, seed, |run| time_episodes(run, episodes)),
+        Some(w) => {
+            worlds::with_navigation_world_run(w, &c.agent, seed, |run| time_episodes(run, episodes))
+        }
+    }
 }
 
 /// Runs `episodes` episodes of `run`, timing each whole episode.
@@ -116,170 +161,69 @@ where
 /// these m, plotted against m_b + m_t (`comput_time.m`, lines 5-20).
 pub const AUTHOR_LENGTHS: [usize; 4] = [10, 100, 500, 1000];
 
-/// F4.8 under the author's reading: the published per-step replay
-/// (`Q_learn.m`) in the published world, timed per episode against
-/// m_b + m_t.
-#[derive(Debug, Clone, Copy)]
-pub struct AuthorReplayTiming;
-
-/// One cell of [`AuthorReplayTiming`]: one run at one m = m_b = m_t.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct AuthorCell {
-    /// Run index.
-    pub run: u32,
-    /// m_b = m_t.
-    pub length: usize,
-    /// The world.
-    pub world: evobot_sim::nav_grid::NavWorldConfig,
-    /// The agent.
-    pub agent: AgentConfig,
+/// What the report of one reading says: its lengths, its x axis and its
+/// wording.
+struct Spec {
+    id: &'static str,
+    title: &'static str,
+    lengths: &'static [usize],
+    /// x = `per_m` m: 1 (m), or 2 (m_b + m_t).
+    per_m: f64,
+    /// The comparison's first column.
+    x_header: &'static str,
+    /// x in the fit's formula.
+    x_in_fit: &'static str,
+    /// The caption after "(... one thread)".
+    caption_tail: &'static str,
+    linear_claim: &'static str,
+    cost_claim: &'static str,
+    cost_criterion: &'static str,
+    /// x at 2000 in the cost claim's evidence.
+    at_2000: &'static str,
+    /// Appended to the runs line.
+    runs_tail: &'static str,
+    /// Whether the section writes the figure and the series.
+    files: bool,
 }
 
-impl AuthorCell {
-    fn new(run: u32, length: usize, episodes: u32) -> Self {
-        let (_, mut agent) = super::author::author_config(Mode::Full);
-        agent.episodes = episodes;
-        agent.eval.schedule = EvalSchedule::At(vec![]);
-        agent.replay = vec![agents::ReplayLearnerConfig::at_episode_end(
-            "transition sequences",
-            agents::ReplayConfig::StepSequences(replay::StepSequenceParams {
-                m_b: length,
-                m_t: length,
-                ..replay::StepSequenceParams::published()
-            }),
-            agents::BudgetRule::Updates(0),
-        )];
-        AuthorCell {
-            run,
-            length,
-            world: evobot_sim::nav_grid::NavWorldConfig::author(),
-            agent,
+const THESIS_SPEC: Spec = Spec {
+    id: "F4.8",
+    title: "computation time per episode against the transition-sequence length (Fig. 4.8)",
+    lengths: &LENGTHS,
+    per_m: 1.0,
+    x_header: "sequence length m",
+    x_in_fit: "m",
+    caption_tail: ", replay updates per episode. Thesis: Fig. 4.8 only, up to about 750 s per episode at length 2000 on an Intel i7 at 2.7 GHz.",
+    linear_claim: "the computation time per episode grows linearly with the sequence length",
+    cost_claim: "replaying sequences of length 2000 costs up to about 750 s per episode (i7, 2.7 GHz)",
+    cost_criterion: "ours is at most the thesis's time (a different machine and implementation: the ratio is what is reported)",
+    at_2000: "m = 2000",
+    runs_tail: " (thesis: 30 runs)",
+    files: true,
+};
+
+const AUTHOR_SPEC: Spec = Spec {
+    id: "F4.8-author",
+    title: "F4.8 under the author's reading: time per episode of the published per-step replay against m_b + m_t",
+    lengths: &AUTHOR_LENGTHS,
+    per_m: 2.0,
+    x_header: "m_b + m_t",
+    x_in_fit: "(m_b + m_t)",
+    caption_tail: " of the published per-step replay, against m_b + m_t as comput_time.m plots it. Thesis: Fig. 4.8, up to about 750 s per episode at 2000.",
+    linear_claim: "the computation time per episode grows linearly with the sequence length (author's reading: m_b + m_t, replay at every step)",
+    cost_claim: "replaying sequences of length 2000 costs up to about 750 s per episode (i7, 2.7 GHz; author's reading)",
+    cost_criterion: "ours is at most the thesis's time",
+    at_2000: "m_b + m_t = 2000",
+    runs_tail: "",
+    files: false,
+};
+
+impl ReplayTiming {
+    fn spec(&self) -> &'static Spec {
+        match self.0 {
+            Reading::Thesis => &THESIS_SPEC,
+            Reading::Author => &AUTHOR_SPEC,
         }
-    }
-}
-
-impl Experiment for AuthorReplayTiming {
-    type Cell = AuthorCell;
-    type Output = Timing;
-    type RunError = AgentError;
-
-    fn id(&self) -> &'static str {
-        "F4.8-author"
-    }
-
-    fn title(&self) -> &'static str {
-        "F4.8 under the author's reading: time per episode of the published per-step replay against m_b + m_t"
-    }
-
-    fn reading(&self) -> Option<crate::reproduce::Reading> {
-        Some(crate::reproduce::Reading::Author)
-    }
-
-    fn seeded(&self) -> bool {
-        false
-    }
-
-    fn grid(&self, mode: Mode) -> Vec<(String, AuthorCell)> {
-        let (runs, episodes) = config(mode);
-        AUTHOR_LENGTHS
-            .iter()
-            .flat_map(|&length| {
-                (0..runs).map(move |r| {
-                    let id = run_id(&format!("m={length}"), r);
-                    (id, AuthorCell::new(r, length, episodes))
-                })
-            })
-            .collect()
-    }
-
-    fn run(&self, c: &AuthorCell, seed: Seed) -> Result<Timing, AgentError> {
-        worlds::with_navigation_world_run(&c.world, &c.agent, seed, |run| {
-            time_episodes(run, c.agent.episodes)
-        })
-    }
-
-    fn section(
-        &self,
-        mode: Mode,
-        done: &[Done<Self>],
-        _dir: &Path,
-    ) -> Result<ReportSection, Error> {
-        let (runs, episodes) = config(mode);
-        let rows = AUTHOR_LENGTHS
-            .iter()
-            .map(|&l| Row::of_timings(l, done.iter().map(|(c, t)| (c.length, t))))
-            .collect::<Result<Vec<_>, String>>()
-            .map_err(report_error(self.id()))?;
-        // The published x axis is m_b + m_t = 2 m.
-        let points: Vec<(f64, f64)> = rows.iter().map(|r| (2.0 * r.length, r.mean_s)).collect();
-        let fit = linear_fit(&points);
-        let mut comparison = MdTable::new(
-            format!(
-                "Wall time per episode (mean +- sd over {runs} runs of {episodes} episodes each; one thread) of the published per-step replay, against m_b + m_t as comput_time.m plots it. Thesis: Fig. 4.8, up to about {THESIS_S_AT_2000} s per episode at 2000."
-            ),
-            &[
-                "m_b + m_t",
-                "time per episode",
-                "replay updates per episode",
-                "behaviour steps per episode",
-                "runs",
-            ],
-        );
-        for r in &rows {
-            comparison.push(vec![
-                format!("{}", 2.0 * r.length),
-                format!(
-                    "{} ms +- {} ms",
-                    sig(r.mean_s * 1e3, 3),
-                    sig(r.sd_s * 1e3, 2)
-                ),
-                sig(r.updates, 3),
-                sig(r.steps, 3),
-                r.runs.to_string(),
-            ]);
-        }
-        comparison.push(vec![
-            "linear fit".into(),
-            format!(
-                "{} ms + {} us x (m_b + m_t), R^2 = {}",
-                sig(fit.intercept * 1e3, 3),
-                sig(fit.slope * 1e6, 3),
-                sig(fit.r_squared, 4)
-            ),
-            String::new(),
-            String::new(),
-            String::new(),
-        ]);
-        let at_2000 = rows.last().map_or(f64::NAN, |r| r.mean_s);
-        let claims = vec![
-            Claim::new(
-                "the computation time per episode grows linearly with the sequence length (author's reading: m_b + m_t, replay at every step)",
-                "a straight line through the mean times has R^2 >= 0.95",
-                fit.r_squared >= 0.95,
-                format!("R^2 = {}", sig(fit.r_squared, 4)),
-            ),
-            Claim::new(
-                "replaying sequences of length 2000 costs up to about 750 s per episode (i7, 2.7 GHz; author's reading)",
-                "ours is at most the thesis's time",
-                at_2000 <= THESIS_S_AT_2000,
-                format!(
-                    "{} ms per episode at m_b + m_t = 2000, {} times less than 750 s",
-                    sig(at_2000 * 1e3, 3),
-                    sig(THESIS_S_AT_2000 / at_2000, 3)
-                ),
-            ),
-        ];
-        Ok(ReportSection {
-            id: self.id().into(),
-            title: self.title().into(),
-            computed: "The published timing (comput_time.m): the navigation world and learners of F4.4-author, one published transition-sequence learner with m_b = m_t = m for m in 10, 100, 500, 1000, replayed after every step (Q_learn.m), plotted against m_b + m_t; the whole episode is timed with a monotonic clock in one thread. **Timings, not seeded results**: run alone (`--only F4.8-author --jobs 1`).".into(),
-            runs: format!("{runs} runs x {episodes} episodes per length"),
-            comparison,
-            tables: vec![],
-            claims,
-            figures: vec![],
-            files: vec![],
-        })
     }
 }
 
@@ -294,15 +238,15 @@ impl Experiment for ReplayTiming {
     type RunError = AgentError;
 
     fn id(&self) -> &'static str {
-        "F4.8"
+        self.spec().id
     }
 
     fn title(&self) -> &'static str {
-        "computation time per episode against the transition-sequence length (Fig. 4.8)"
+        self.spec().title
     }
 
-    fn reading(&self) -> Option<crate::reproduce::Reading> {
-        Some(crate::reproduce::Reading::Thesis)
+    fn reading(&self) -> Option<Reading> {
+        Some(self.0)
     }
 
     /// Wall times: not a function of the seed.
@@ -312,12 +256,18 @@ impl Experiment for ReplayTiming {
 
     fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
         let (runs, episodes) = config(mode);
-        LENGTHS
+        let reading = self.0;
+        self.spec()
+            .lengths
             .iter()
             .flat_map(|&length| {
                 (0..runs).map(move |r| {
                     let id = run_id(&format!("m={length}"), r);
-                    (id, Cell::new(r, length, episodes, 1000))
+                    let cell = match reading {
+                        Reading::Thesis => Cell::thesis(r, length, episodes, 1000),
+                        Reading::Author => Cell::author(r, length, episodes),
+                    };
+                    (id, cell)
                 })
             })
             .collect()
@@ -328,32 +278,48 @@ impl Experiment for ReplayTiming {
     }
 
     fn section(&self, mode: Mode, done: &[Done<Self>], dir: &Path) -> Result<ReportSection, Error> {
+        let spec = self.spec();
         let (runs, episodes) = config(mode);
-        let rows = LENGTHS
+        let rows = spec
+            .lengths
             .iter()
-            .map(|&length| Row::of(length, done))
+            .map(|&length| Row::of(length, spec.per_m, done))
             .collect::<Result<Vec<_>, String>>()
             .map_err(report_error(self.id()))?;
-        let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.length, r.mean_s)).collect();
+        let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.x, r.mean_s)).collect();
         let fit = linear_fit(&points);
+        let (figures, files) = if spec.files {
+            (
+                vec![write_timing_figure(&rows, &fit, runs, dir)?],
+                write_timing_series(self.id(), &rows, dir)?,
+            )
+        } else {
+            (vec![], vec![])
+        };
         Ok(ReportSection {
             id: self.id().into(),
             title: self.title().into(),
-            computed: COMPUTED.into(),
-            runs: format!("{runs} runs x {episodes} episodes per length (thesis: 30 runs)"),
-            comparison: comparison(&rows, &fit, runs, episodes),
+            computed: match self.0 {
+                Reading::Thesis => COMPUTED.into(),
+                Reading::Author => AUTHOR_COMPUTED.into(),
+            },
+            runs: format!(
+                "{runs} runs x {episodes} episodes per length{}",
+                spec.runs_tail
+            ),
+            comparison: comparison(spec, &rows, &fit, runs, episodes),
             tables: vec![],
-            claims: claims(&rows, &fit),
-            figures: vec![write_timing_figure(&rows, &fit, runs, dir)?],
-            files: write_timing_series(self.id(), &rows, dir)?,
+            claims: claims(spec, &rows, &fit),
+            figures,
+            files,
         })
     }
 }
 
 /// The timings of one sequence length, over its runs.
 struct Row {
-    /// The length m.
-    length: f64,
+    /// The x coordinate of the length m: m, or m_b + m_t.
+    x: f64,
     /// Mean and standard deviation of the time per episode, seconds.
     mean_s: f64,
     sd_s: f64,
@@ -366,22 +332,20 @@ struct Row {
 }
 
 impl Row {
-    fn of(length: usize, done: &[Done<ReplayTiming>]) -> Result<Self, String> {
-        Self::of_timings(length, done.iter().map(|(c, t)| (c.length, t)))
-    }
-
-    fn of_timings<'a>(
-        length: usize,
-        done: impl Iterator<Item = (usize, &'a Timing)>,
-    ) -> Result<Self, String> {
-        let timings: Vec<&Timing> = done.filter(|(l, _)| *l == length).map(|(_, t)| t).collect();
+    /// The cells of `done` at `length`, at x = `per_m` `length`.
+    fn of(length: usize, per_m: f64, done: &[Done<ReplayTiming>]) -> Result<Self, String> {
+        let timings: Vec<&Timing> = done
+            .iter()
+            .filter(|(c, _)| c.length == length)
+            .map(|(_, t)| t)
+            .collect();
         if timings.is_empty() {
             return Err(format!("no cells for m = {length}"));
         }
         let times: Vec<f64> = timings.iter().map(|t| t.mean_s).collect();
         let (mean_s, sd_s) = mean_sd(&times);
         Ok(Row {
-            length: length as f64,
+            x: per_m * length as f64,
             mean_s,
             sd_s,
             updates: mean(timings.iter().map(|t| t.updates)),
@@ -393,13 +357,14 @@ impl Row {
 
 /// Time, replay updates and steps per episode for each length, and the
 /// least-squares line through the times.
-fn comparison(rows: &[Row], fit: &LinearFit, runs: u32, episodes: u32) -> MdTable {
+fn comparison(spec: &Spec, rows: &[Row], fit: &LinearFit, runs: u32, episodes: u32) -> MdTable {
     let mut comparison = MdTable::new(
         format!(
-            "Wall time per episode (mean +- sd over {runs} runs of {episodes} episodes each; one thread), replay updates per episode. Thesis: Fig. 4.8 only, up to about {THESIS_S_AT_2000} s per episode at length 2000 on an Intel i7 at 2.7 GHz."
+            "Wall time per episode (mean +- sd over {runs} runs of {episodes} episodes each; one thread){}",
+            spec.caption_tail
         ),
         &[
-            "sequence length m",
+            spec.x_header,
             "time per episode",
             "replay updates per episode",
             "behaviour steps per episode",
@@ -408,7 +373,7 @@ fn comparison(rows: &[Row], fit: &LinearFit, runs: u32, episodes: u32) -> MdTabl
     );
     for r in rows {
         comparison.push(vec![
-            format!("{}", r.length),
+            format!("{}", r.x),
             format!(
                 "{} ms +- {} ms",
                 sig(r.mean_s * 1e3, 3),
@@ -422,9 +387,10 @@ fn comparison(rows: &[Row], fit: &LinearFit, runs: u32, episodes: u32) -> MdTabl
     comparison.push(vec![
         "linear fit".into(),
         format!(
-            "{} ms + {} us x m, R^2 = {}",
+            "{} ms + {} us x {}, R^2 = {}",
             sig(fit.intercept * 1e3, 3),
             sig(fit.slope * 1e6, 3),
+            spec.x_in_fit,
             sig(fit.r_squared, 4)
         ),
         String::new(),
@@ -435,22 +401,23 @@ fn comparison(rows: &[Row], fit: &LinearFit, runs: u32, episodes: u32) -> MdTabl
 }
 
 /// Linear growth, and at most the thesis's time at length 2000.
-fn claims(rows: &[Row], fit: &LinearFit) -> Vec<Claim> {
+fn claims(spec: &Spec, rows: &[Row], fit: &LinearFit) -> Vec<Claim> {
     let at_2000 = rows.last().map_or(f64::NAN, |r| r.mean_s);
     vec![
         Claim::new(
-            "the computation time per episode grows linearly with the sequence length",
+            spec.linear_claim,
             "a straight line through the mean times has R^2 >= 0.95",
             fit.r_squared >= 0.95,
             format!("R^2 = {}", sig(fit.r_squared, 4)),
         ),
         Claim::new(
-            "replaying sequences of length 2000 costs up to about 750 s per episode (i7, 2.7 GHz)",
-            "ours is at most the thesis's time (a different machine and implementation: the ratio is what is reported)",
+            spec.cost_claim,
+            spec.cost_criterion,
             at_2000 <= THESIS_S_AT_2000,
             format!(
-                "{} ms per episode at m = 2000, {} times less than 750 s",
+                "{} ms per episode at {}, {} times less than {THESIS_S_AT_2000} s",
                 sig(at_2000 * 1e3, 3),
+                spec.at_2000,
                 sig(THESIS_S_AT_2000 / at_2000, 3)
             ),
         ),
@@ -459,7 +426,7 @@ fn claims(rows: &[Row], fit: &LinearFit) -> Vec<Claim> {
 
 /// The lengths and the mean times in ms.
 fn lengths_and_ms(rows: &[Row]) -> (Vec<f64>, Vec<f64>) {
-    rows.iter().map(|r| (r.length, r.mean_s * 1e3)).unzip()
+    rows.iter().map(|r| (r.x, r.mean_s * 1e3)).unzip()
 }
 
 /// `time_per_episode.csv` and `.json`.
@@ -511,3 +478,51 @@ fn write_timing_figure(
 
 /// What was timed, and why these are not seeded results.
 const COMPUTED: &str = "The ch. 4 navigation world: eps-greedy behaviour (eps 0.1) on the primary task, the secondary task learned by Q-learning plus transition-sequence replay with m_b = m_t = m and n_v = 50, the libraries replayed in full at every episode end (Alg. 5). The wall time of each whole episode (behaviour, both online updates, Alg. 3 and 4 bookkeeping, Alg. 5 replay) is measured with a monotonic clock in one thread and averaged over the run's episodes. **These are timings, not seeded results**: they depend on the machine and its load, and were measured on the 2-core machine that runs CI. `cargo xtask bench` (benches/sequences.rs in crate replay) measures the same cost with criterion. Theta_b and Theta_t hold the transitions of the current episode only (the window is cleared at each episode end), so a sequence is never longer than the episode that made it: once m exceeds the behaviour steps per episode, a longer m adds nothing, and the time levels off. The cost per replay update is what grows linearly (the criterion benchmark, with episodes as long as m, shows it).";
+
+/// What the author's reading timed.
+const AUTHOR_COMPUTED: &str = "The published timing (comput_time.m): the navigation world and learners of F4.4-author, one published transition-sequence learner with m_b = m_t = m for m in 10, 100, 500, 1000, replayed after every step (Q_learn.m), plotted against m_b + m_t; the whole episode is timed with a monotonic clock in one thread. **Timings, not seeded results**: run alone (`--only F4.8-author --jobs 1`).";
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_readings_time_their_own_lengths_in_their_own_worlds() {
+        let thesis = ReplayTiming(Reading::Thesis).grid(Mode::Quick);
+        assert_eq!(thesis.len(), LENGTHS.len() * 3);
+        assert_eq!(thesis[0].0, "m=10_run=0");
+        let json = serde_json::to_value(&thesis[0].1).expect("json");
+        assert!(json.get("world").is_none(), "thesis cells keep their keys");
+        assert_eq!(thesis[0].1.agent.max_steps, 1000);
+
+        let author = ReplayTiming(Reading::Author).grid(Mode::Quick);
+        assert_eq!(author.len(), AUTHOR_LENGTHS.len() * 3);
+        let last = &author[author.len() - 1].1;
+        assert_eq!(last.length, 1000);
+        assert_eq!(last.world, Some(NavWorldConfig::author()));
+        assert!(matches!(
+            last.agent.replay[0].strategy,
+            agents::ReplayConfig::StepSequences(p) if p.m_b == 1000 && p.m_t == 1000
+        ));
+        let back: Cell =
+            serde_json::from_value(serde_json::to_value(last).expect("json")).expect("parse");
+        assert_eq!(&back, last);
+    }
+
+    #[test]
+    fn rows_put_the_author_lengths_at_m_b_plus_m_t() {
+        let t = Timing {
+            mean_s: 1.0,
+            updates: 2.0,
+            steps: 3.0,
+        };
+        let done: Vec<Done<ReplayTiming>> = ReplayTiming(Reading::Author)
+            .grid(Mode::Quick)
+            .into_iter()
+            .map(|(_, c)| (c, t.clone()))
+            .collect();
+        let row = Row::of(500, AUTHOR_SPEC.per_m, &done).expect("row");
+        assert_eq!((row.x, row.runs), (1000.0, 3));
+        assert!(Row::of(2000, AUTHOR_SPEC.per_m, &done).is_err());
+    }
+}

@@ -193,6 +193,28 @@ pub fn run_primary(config: &AgentConfig, seed: Seed) -> Result<PrimaryOutput, Ag
     )
 }
 
+/// Runs one primary-task run (Fig. 4.5) from `seed` in the navigation
+/// world configured by `world` (its learning and evaluation worlds and task
+/// B with its goal radius): the author's reading.
+pub fn run_primary_in(
+    world: &NavWorldConfig,
+    config: &AgentConfig,
+    seed: Seed,
+) -> Result<PrimaryOutput, AgentError> {
+    let (env, eval_env, b, _) = world.build();
+    let layout = env.layout().clone();
+    let features = NavFeatures::new(&layout);
+    agents::primary::run_with_evaluation(
+        env,
+        eval_env,
+        &features,
+        &b,
+        |c: &Cell| layout.index(*c),
+        config,
+        seed,
+    )
+}
+
 /// The `n` of an `Every(n)` evaluation schedule (1 otherwise), for the
 /// reports' text.
 pub fn eval_every(config: &AgentConfig) -> u32 {

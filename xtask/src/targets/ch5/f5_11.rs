@@ -106,6 +106,8 @@ impl RobotConfig {
             max_auxiliary: None,
             variance_rule: cluster::adaptive::VarianceRule::Eq32,
             starts: agents::DiscoveryStarts::FixedPerRun,
+            initial_weights: agents::InitialWeights::Zero,
+            auxiliary_learning: cluster::AuxiliaryLearning::OffPolicy,
         });
         let advised = Method::SomAdvised(setup::advice(Reading::Thesis, epsilon));
         let target = |method| {
