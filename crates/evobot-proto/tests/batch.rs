@@ -8,7 +8,7 @@ mod common;
 
 use std::time::Duration;
 
-use common::{LONG, config, control, robot, spawn_tcp};
+use common::{LONG, config, control, robot, spawn_tcp, wait_streaming};
 use evobot_proto::control::{Addressed, MAX_BATCH, Request, Response};
 use evobot_proto::control_client::ControlClient;
 use evobot_proto::fleet::Protocol;
@@ -33,18 +33,7 @@ async fn scenario() {
     let mut client = ControlClient::connect(control_addr, LONG)
         .await
         .expect("control");
-    for id in 1..=3 {
-        client
-            .wait_for(
-                id,
-                LONG,
-                Duration::from_millis(20),
-                "a first packet",
-                |_| true,
-            )
-            .await
-            .expect("every robot streams");
-    }
+    wait_streaming(&mut client, 1..=3).await;
 
     // Rows in the order asked; a robot the server never saw has no packet.
     let rows = client

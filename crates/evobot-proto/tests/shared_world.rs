@@ -9,7 +9,7 @@ mod common;
 use std::f64::consts::PI;
 use std::time::Duration;
 
-use common::{LONG, config, robot};
+use common::{LONG, config, robot, wait_streaming};
 use evobot_proto::control_client::ControlClient;
 use evobot_proto::fleet::Protocol;
 use evobot_proto::link::connect_tcp;
@@ -100,18 +100,7 @@ async fn scenario() {
     let mut client = ControlClient::connect(control_addr, LONG)
         .await
         .expect("control");
-    for id in 1..=4 {
-        client
-            .wait_for(
-                id,
-                LONG,
-                Duration::from_millis(20),
-                "a first packet",
-                |_| true,
-            )
-            .await
-            .expect("every robot streams");
-    }
+    wait_streaming(&mut client, 1..=4).await;
     let forward = Command::SetWheelSpeeds {
         left_mm_s: 150,
         right_mm_s: 150,

@@ -147,3 +147,20 @@ pub async fn control(addr: SocketAddr, req: &Request) -> Response {
         .await
         .expect("control connection closed without an answer")
 }
+
+/// Waits, at most [`LONG`] each, until every robot of `ids` has sent a
+/// first packet to the server behind `client`; panics otherwise.
+pub async fn wait_streaming(client: &mut ControlClient, ids: impl IntoIterator<Item = u16>) {
+    for id in ids {
+        client
+            .wait_for(
+                id,
+                LONG,
+                Duration::from_millis(20),
+                "a first packet",
+                |_| true,
+            )
+            .await
+            .expect("every robot streams");
+    }
+}
