@@ -44,6 +44,12 @@ pub trait Experiment: Sync {
         None
     }
 
+    /// See [`Target::output_version`]: bump it when [`Experiment::Output`]
+    /// changes shape or meaning while the cells stay the same.
+    fn output_version(&self) -> u32 {
+        0
+    }
+
     /// The cells of `mode` with their ids, in report order (see
     /// [`CellSpec::id`] for the ids).
     fn grid(&self, mode: Mode) -> Vec<(String, Self::Cell)>;
@@ -74,6 +80,10 @@ impl<E: Experiment> Target for E {
 
     fn reading(&self) -> Option<Reading> {
         Experiment::reading(self)
+    }
+
+    fn output_version(&self) -> u32 {
+        Experiment::output_version(self)
     }
 
     fn cells(&self, mode: Mode) -> Result<Vec<CellSpec>, Error> {

@@ -360,7 +360,8 @@ pub const ROW_HEADER: [&str; 6] = [
     "steps per run",
 ];
 
-fn mean_or_nan(v: &[f64]) -> f64 {
+/// Mean of `v`, NaN for none (a report cell of no runs reads "NaN", not 0).
+pub fn mean_or_nan(v: &[f64]) -> f64 {
     if v.is_empty() {
         f64::NAN
     } else {
@@ -386,10 +387,16 @@ pub fn paired(
             Some(x - vb[j])
         })
         .collect();
+    mean_and_error(&d)
+}
+
+/// Mean of the paired differences `d` and its standard error (NaN for none;
+/// the error is NaN for fewer than two).
+pub fn mean_and_error(d: &[f64]) -> (f64, f64) {
     if d.is_empty() {
         return (f64::NAN, f64::NAN);
     }
-    let (m, sd) = mean_sd(&d);
+    let (m, sd) = mean_sd(d);
     let se = if d.len() > 1 {
         sd / (d.len() as f64).sqrt()
     } else {

@@ -41,6 +41,7 @@ use rl_core::task::GoalRewards;
 use serde::{Deserialize, Serialize};
 use som_transfer::{KnowledgeBase, SmallMap, SomParams};
 
+use super::compare::mean_or_nan;
 use super::setup::{self, Ch5Error};
 use crate::Error;
 use crate::reproduce::figure::{Colour, Legend, LinePlot, Series, write_figure};
@@ -438,7 +439,7 @@ impl Experiment for RobotTransfer {
         );
         for (t, r) in returns.iter().enumerate() {
             let mut row = vec![format!("T{}", t + 1), finished.len().to_string()];
-            row.extend(r.iter().map(|v| sig(mean(v), 4)));
+            row.extend(r.iter().map(|v| sig(mean_or_nan(v), 4)));
             for v in &r[1..] {
                 let (d, se) = paired_difference(v, &r[0]);
                 row.push(format!("{} +- {}", sig(d, 3), sig(se, 2)));
@@ -464,7 +465,7 @@ impl Experiment for RobotTransfer {
                                 too_close_fraction(o.returns[t][m], o.steps[t][m], o.reached[t][m])
                             })
                             .collect();
-                        sig(mean(&f), 2)
+                        sig(mean_or_nan(&f), 2)
                     })
                     .collect::<Vec<_>>()
                     .join(" / "),
@@ -528,8 +529,8 @@ impl Experiment for RobotTransfer {
                     format!(
                         "T{}: {} vs {} (paired {} +- {} SE)",
                         t + 1,
-                        sig(mean(&r[m]), 4),
-                        sig(mean(&r[0]), 4),
+                        sig(mean_or_nan(&r[m]), 4),
+                        sig(mean_or_nan(&r[0]), 4),
                         sig(d, 3),
                         sig(se, 2)
                     )
@@ -537,7 +538,12 @@ impl Experiment for RobotTransfer {
                 .collect::<Vec<_>>()
                 .join("; ")
         };
-        let higher = |m: usize| returns.iter().filter(|r| mean(&r[m]) > mean(&r[0])).count();
+        let higher = |m: usize| {
+            returns
+                .iter()
+                .filter(|r| mean_or_nan(&r[m]) > mean_or_nan(&r[0]))
+                .count()
+        };
         let negative = finished
             .iter()
             .all(|o| o.returns.iter().all(|p| p.iter().all(|&g| g < 0.0)));
@@ -554,8 +560,14 @@ impl Experiment for RobotTransfer {
         let source_quality = format!(
             "Each source's greedy policy on its own task: {better} of {} better than zero values (mean {} vs {}).",
             evals.len(),
-            sig(mean(&evals.iter().map(|p| p[0]).collect::<Vec<_>>()), 4),
-            sig(mean(&evals.iter().map(|p| p[1]).collect::<Vec<_>>()), 4)
+            sig(
+                mean_or_nan(&evals.iter().map(|p| p[0]).collect::<Vec<_>>()),
+                4
+            ),
+            sig(
+                mean_or_nan(&evals.iter().map(|p| p[1]).collect::<Vec<_>>()),
+                4
+            )
         );
         let mut claims = vec![
             Claim::new(
@@ -646,23 +658,10 @@ fn too_close_fraction(total: f64, steps: u32, reached: bool) -> f64 {
     close / n
 }
 
-fn mean(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        f64::NAN
-    } else {
-        v.iter().sum::<f64>() / v.len() as f64
-    }
-}
-
 /// Mean of `a - b` paired by index, and its standard error.
 fn paired_difference(a: &[f64], b: &[f64]) -> (f64, f64) {
     let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
-    let m = mean(&d);
-    if d.len() < 2 {
-        return (m, f64::NAN);
-    }
-    let var = d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (d.len() - 1) as f64;
-    (m, (var / d.len() as f64).sqrt())
+    super::compare::mean_and_error(&d)
 }
 
 fn figure(names: &[&str], returns: &[Vec<Vec<f64>>], dir: &Path) -> Result<FigureRef, Error> {
@@ -680,7 +679,7 @@ fn figure(names: &[&str], returns: &[Vec<Vec<f64>>], dir: &Path) -> Result<Figur
         let means = returns
             .iter()
             .enumerate()
-            .map(|(t, r)| ((t + 1) as f64 + dx, mean(&r[m])));
+            .map(|(t, r)| ((t + 1) as f64 + dx, mean_or_nan(&r[m])));
         series.push(Series::line(format!("{name} (mean)"), means, colour));
     }
     let plot = LinePlot::new(

@@ -9,6 +9,7 @@ use std::path::Path;
 
 use rl_core::features::FeatureMap;
 use rl_core::seed::Seed;
+use rl_core::similarity::cosine_similarity;
 use serde::{Deserialize, Serialize};
 
 use super::setup::{self, Ch5Error, Divergence, Representation, SourcesConfig, TASKS};
@@ -60,6 +61,56 @@ pub struct MapOutput {
     pub nodes_after: Vec<usize>,
     /// Share of each source's last tenth of episodes that reached the goal.
     pub late_goals: Vec<f64>,
+    /// Cosine similarity (eq. 5.1) of every pair of the learned value
+    /// functions, `[i][j]` for tasks `i + 1` and `j + 1`.
+    pub task_cosines: Vec<Vec<f64>>,
+    /// The same after the five are centred (their mean subtracted): what
+    /// tells the tasks apart once their shared component is gone.
+    pub centred_cosines: Vec<Vec<f64>>,
+    /// Ablation: a knowledge base built from the centred value functions
+    /// (same parameters, same stream, same order): nodes whose most
+    /// similar centred task is task k.
+    pub centred_nodes_per_task: Vec<usize>,
+    /// That map's node count.
+    pub centred_nodes: usize,
+    /// Each task's cosine to its most similar node of the final map.
+    pub winner_similarity: Vec<f64>,
+    /// Mean cosine of the nodes to task 1 after the first addition, and
+    /// after the last.
+    pub nodes_to_first: (f64, f64),
+}
+
+/// Cosine similarity (eq. 5.1) of every pair of `tasks`.
+fn pairwise_cosines<T: AsRef<[f64]>>(tasks: &[T]) -> Result<Vec<Vec<f64>>, Ch5Error> {
+    tasks
+        .iter()
+        .map(|a| {
+            tasks
+                .iter()
+                .map(|b| {
+                    cosine_similarity(a.as_ref(), b.as_ref()).map_err(|e| Ch5Error::Som(e.into()))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// `tasks` minus their mean vector: the part of each value function that
+/// differs from the others (the ablation's inputs).
+fn centred(tasks: &[&[f64]]) -> Vec<Vec<f64>> {
+    let dim = tasks.first().map_or(0, |t| t.len());
+    let mut mean = vec![0.0; dim];
+    for t in tasks {
+        for (m, x) in mean.iter_mut().zip(t.iter()) {
+            *m += x;
+        }
+    }
+    let n = tasks.len().max(1) as f64;
+    mean.iter_mut().for_each(|m| *m /= n);
+    tasks
+        .iter()
+        .map(|t| t.iter().zip(&mean).map(|(x, m)| x - m).collect())
+        .collect()
 }
 
 impl Experiment for SomMaps {
@@ -84,6 +135,11 @@ impl Experiment for SomMaps {
 
     fn reading(&self) -> Option<Reading> {
         Some(self.0)
+    }
+
+    /// 1: the task cosines and the centred ablation were added.
+    fn output_version(&self) -> u32 {
+        1
     }
 
     fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
@@ -117,6 +173,12 @@ impl Experiment for SomMaps {
                     topographic_error: None,
                     nodes_after: vec![],
                     late_goals: vec![],
+                    task_cosines: vec![],
+                    centred_cosines: vec![],
+                    centred_nodes_per_task: vec![],
+                    centred_nodes: 0,
+                    winner_similarity: vec![],
+                    nodes_to_first: (f64::NAN, f64::NAN),
                 });
             }
         };
@@ -126,7 +188,37 @@ impl Experiment for SomMaps {
             .ok_or_else(|| Ch5Error::Shared("no map".into()))?;
         let som = kb.som();
         let tasks: Vec<&[f64]> = s.learned.iter().map(|q| q.weights()).collect();
+        let centred = centred(&tasks);
+        let centred_kb = setup::knowledge_bases(&cell.config, &centred)?;
+        let centred_som = centred_kb
+            .last()
+            .ok_or_else(|| Ch5Error::Shared("no map".into()))?
+            .som();
+        let to_first = |kb: &som_transfer::KnowledgeBase| -> Result<f64, Ch5Error> {
+            let som = kb.som();
+            let first = tasks
+                .first()
+                .ok_or_else(|| Ch5Error::Shared("no task".into()))?;
+            let mut sum = 0.0;
+            for i in 0..som.len() {
+                sum += som.similarity(i, first)?;
+            }
+            Ok(sum / som.len().max(1) as f64)
+        };
+        let after_first = s
+            .kbs
+            .get(1)
+            .ok_or_else(|| Ch5Error::Shared("no map after the first task".into()))?;
         Ok(MapOutput {
+            winner_similarity: tasks
+                .iter()
+                .map(|t| kb.most_similar_node(t).map(|(_, c)| c))
+                .collect::<Result<_, _>>()?,
+            nodes_to_first: (to_first(after_first)?, to_first(kb)?),
+            task_cosines: pairwise_cosines(&tasks)?,
+            centred_cosines: pairwise_cosines(&centred)?,
+            centred_nodes_per_task: centred_som.nodes_per_task(&centred)?,
+            centred_nodes: centred_som.len(),
             diverged: None,
             coords: som.coords().to_vec(),
             best: som
@@ -242,6 +334,7 @@ impl Experiment for SomMaps {
                 ),
             ),
         ];
+        let tables = why_one_task(done);
         let mut figures = vec![];
         let run0: Vec<&Done<Self>> = done
             .iter()
@@ -309,12 +402,101 @@ impl Experiment for SomMaps {
                 by_mode(mode, 1, 3)
             ),
             comparison,
-            tables: vec![],
+            tables,
             claims,
             figures,
             files,
         })
     }
+}
+
+/// The measurement behind "every node is task 1's": the cosines of the
+/// five learned value functions to each other, raw and centred (mean over
+/// the runs, with the range), and the ablation that stores the centred
+/// value functions in a map built the same way.
+fn why_one_task(done: &[Done<SomMaps>]) -> Vec<MdTable> {
+    let mut cosines = MdTable::new(
+        "Why the maps colour every node by one task: the cosine similarity (eq. 5.1) of each pair of the five learned \
+         value functions, mean over the runs (range), raw / centred (the five minus their mean vector). Raw cosines near 1 \
+         mean the five point the same way, so every node is nearly as similar to each, and the winner is decided by \
+         small differences.",
+        &["representation", "task", "1", "2", "3", "4", "5"],
+    );
+    let mut ablation = MdTable::new(
+        "Where the nodes are: each task's cosine to its best node of the final map, and the nodes' mean cosine to task 1 \
+         after the first and the last addition. Ablation: the same knowledge-base build (parameters, stream, order of \
+         addition) from the centred value functions; nodes per task counts each node's most similar centred task.",
+        &[
+            "representation",
+            "run",
+            "nodes per task 1..5 (as published)",
+            "each task's best node: cosine 1..5",
+            "nodes' mean cosine to task 1 after task 1 / after task 5",
+            "centred map (nodes)",
+            "nodes per task 1..5 (centred)",
+            "every task colours a node (centred)",
+        ],
+    );
+    for (representation, _) in THESIS_SIDE {
+        let runs: Vec<&MapOutput> = done
+            .iter()
+            .filter(|(c, o)| c.point.representation == representation && o.diverged.is_none())
+            .map(|(_, o)| o)
+            .collect();
+        if runs.is_empty() {
+            continue;
+        }
+        let summary = |m: &dyn Fn(&MapOutput) -> f64| -> String {
+            let v: Vec<f64> = runs.iter().map(|o| m(o)).collect();
+            let (lo, hi) = agents::stats::min_max(v.iter().copied());
+            let mean = agents::stats::mean(v.iter().copied());
+            if v.len() > 1 {
+                format!("{} ({}-{})", sig(mean, 3), sig(lo, 3), sig(hi, 3))
+            } else {
+                sig(mean, 3)
+            }
+        };
+        for i in 0..TASKS.len() {
+            let mut row = vec![representation.name().to_string(), (i + 1).to_string()];
+            for j in 0..TASKS.len() {
+                let at = |m: &Vec<Vec<f64>>| m.get(i).and_then(|r| r.get(j)).copied();
+                row.push(format!(
+                    "{} / {}",
+                    summary(&|o: &MapOutput| at(&o.task_cosines).unwrap_or(f64::NAN)),
+                    summary(&|o: &MapOutput| at(&o.centred_cosines).unwrap_or(f64::NAN)),
+                ));
+            }
+            cosines.push(row);
+        }
+        for (c, o) in done
+            .iter()
+            .filter(|(c, o)| c.point.representation == representation && o.diverged.is_none())
+        {
+            ablation.push(vec![
+                representation.name().into(),
+                c.run.to_string(),
+                format!("{:?}", o.nodes_per_task),
+                o.winner_similarity
+                    .iter()
+                    .map(|c| sig(*c, 3))
+                    .collect::<Vec<_>>()
+                    .join(" "),
+                format!(
+                    "{} / {}",
+                    sig(o.nodes_to_first.0, 4),
+                    sig(o.nodes_to_first.1, 4)
+                ),
+                o.centred_nodes.to_string(),
+                format!("{:?}", o.centred_nodes_per_task),
+                if o.centred_nodes_per_task.iter().all(|&k| k > 0) {
+                    "yes".into()
+                } else {
+                    "no".into()
+                },
+            ]);
+        }
+    }
+    vec![cosines, ablation]
 }
 
 /// Mean grid distance between nodes of different tasks among 1, 4, 5, and

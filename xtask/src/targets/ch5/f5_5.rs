@@ -146,7 +146,8 @@ pub fn computed(reading: Reading, cfg: &CompareConfig) -> String {
          epsilon-greedy Q(lambda) (eps 0.3, {} episodes each) and added to the knowledge base task by task \
          (section 5.3.1; map {}, initial 2 x 2, G_T {}); the sources are seeded from their own root ({}), so every \
          ch. 5 figure of this reading uses the same knowledge base per run. Each run learns its target with every \
-         method from the same seed (paired). Learner: {:?}, initial weights {:?}. Advice: {:?}.",
+         method from the same seed (paired). Learner: {:?}, initial weights {:?}; Q(lambda) update: {}; evaluation: {}. \
+         Advice: {:?}.",
         setup::reading_name(reading),
         s.tasks,
         s.learn.episodes,
@@ -158,6 +159,19 @@ pub fn computed(reading: Reading, cfg: &CompareConfig) -> String {
         s.seed,
         cfg.methods[0].config.learner,
         cfg.methods[0].config.init,
+        match cfg.methods[0].config.trace_update {
+            agents::transfer::TraceUpdate::Eligible =>
+                "every weight with a trace moves (eq. 2.7, TraceUpdate::Eligible)",
+            agents::transfer::TraceUpdate::TakenColumn =>
+                "only the taken action's weight column moves while every trace decays \
+                 (Q_learnfromSOM_explore.m:63-77, TraceUpdate::TakenColumn)",
+        },
+        match cfg.methods[0].config.eval_task {
+            agents::transfer::EvalTask::Learning =>
+                "the learning task's own rewards and starts (EvalTask::Learning)",
+            agents::transfer::EvalTask::Separate =>
+                "the author's calcret.m task, without the bump penalty (EvalTask::Separate)",
+        },
         cfg.methods.iter().find_map(|m| match m.config.method {
             agents::transfer::Method::SomAdvised(a) => Some(a.recompute),
             _ => None,

@@ -307,13 +307,46 @@ pub fn sources(config: &SourcesConfig) -> Result<Arc<SourcesResult>, Ch5Error> {
     .map_err(Ch5Error::Shared)
 }
 
+/// The root of run `config.run`'s streams (its sources' learning and its
+/// knowledge base).
+fn run_root(config: &SourcesConfig) -> Seed {
+    Seed::root(config.seed)
+        .child(reading_name(config.reading))
+        .child(config.representation.name())
+        .index(u64::from(config.run))
+}
+
+/// The knowledge base of `config` after each addition of `tasks`, in
+/// order (`[0]` is the initial random map; section 5.3.1: each addition
+/// trains the map on its nodes plus the new task), drawn from the run's
+/// knowledge-base stream. [`sources`] builds its maps with it; F5.4's
+/// ablation builds a second one from transformed value functions on the
+/// same stream, so both start from the same initial map.
+pub fn knowledge_bases<T: AsRef<[f64]>>(
+    config: &SourcesConfig,
+    tasks: &[T],
+) -> Result<Vec<KnowledgeBase>, Ch5Error> {
+    let dim = tasks.first().map_or(0, |t| t.as_ref().len());
+    let mut rng = run_root(config).child("kb").rng();
+    let mut kb = KnowledgeBase::new(
+        dim,
+        config.initial_side,
+        config.som,
+        config.small_map,
+        &mut rng,
+    )?;
+    let mut kbs = vec![kb.clone()];
+    for t in tasks {
+        kb.add_task(t.as_ref(), &mut rng)?;
+        kbs.push(kb.clone());
+    }
+    Ok(kbs)
+}
+
 fn compute_sources(config: &SourcesConfig) -> Result<SourcesResult, Ch5Error> {
     let world = world(config.reading);
     let features = features(&world, config.representation);
-    let root = Seed::root(config.seed)
-        .child(reading_name(config.reading))
-        .child(config.representation.name())
-        .index(u64::from(config.run));
+    let root = run_root(config);
     let mut learned = Vec::new();
     let mut late_goals = Vec::new();
     for &number in &config.tasks {
@@ -332,20 +365,8 @@ fn compute_sources(config: &SourcesConfig) -> Result<SourcesResult, Ch5Error> {
         late_goals.push(reached.filter(|e| e.reached_goal).count() as f64 / tail as f64);
         learned.push(run.q);
     }
-    let dim = learned.first().map_or(0, |q| q.weights().len());
-    let mut rng = root.child("kb").rng();
-    let mut kb = KnowledgeBase::new(
-        dim,
-        config.initial_side,
-        config.som,
-        config.small_map,
-        &mut rng,
-    )?;
-    let mut kbs = vec![kb.clone()];
-    for q in &learned {
-        kb.add_task(q.weights(), &mut rng)?;
-        kbs.push(kb.clone());
-    }
+    let weights: Vec<&[f64]> = learned.iter().map(LinearQ::weights).collect();
+    let kbs = knowledge_bases(config, &weights)?;
     Ok(Ok(Sources {
         learned,
         kbs,
