@@ -39,7 +39,7 @@ use rl_core::features::FeatureMap;
 use rl_core::seed::Seed;
 use rl_core::task::GoalRewards;
 use serde::{Deserialize, Serialize};
-use som_transfer::{KnowledgeBase, SmallMap, SomParams};
+use som_transfer::{SmallMap, SomParams};
 
 use super::compare::mean_or_nan;
 use super::setup::{self, Ch5Error};
@@ -303,16 +303,14 @@ pub fn run(config: &RobotConfig, run: u32, seed: Seed) -> Result<RobotOutput, Ch
         .child("kb")
         .index(u64::from(run))
         .rng();
-    let mut kb = KnowledgeBase::new(
+    let kb = setup::grow_knowledge_base(
         dim,
-        config.initial_side,
-        config.som,
-        config.small_map,
+        (config.initial_side, config.som, config.small_map),
+        &weights,
         &mut rng,
-    )?;
-    for w in &weights {
-        kb.add_task(w, &mut rng)?;
-    }
+    )?
+    .pop()
+    .ok_or_else(|| Ch5Error::Shared("no map".into()))?;
     output.kb_nodes = kb.som().len();
     output.nodes_per_source = kb.som().nodes_per_task(&weights)?;
     for t in 0..TARGETS {

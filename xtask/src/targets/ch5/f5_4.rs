@@ -123,14 +123,11 @@ impl Experiment for SomMaps {
     }
 
     fn title(&self) -> &'static str {
-        match self.0 {
-            Reading::Thesis => {
-                "SOM knowledge bases of the five tasks, linear (8 x 8) and tabular (5 x 5), nodes coloured by the most similar task (Fig. 5.4), thesis reading"
-            }
-            Reading::Author => {
-                "SOM knowledge bases of the five tasks, linear (8 x 8) and tabular (5 x 5), nodes coloured by the most similar task (Fig. 5.4), author's reading"
-            }
-        }
+        setup::by_reading(
+            self.0,
+            "SOM knowledge bases of the five tasks, linear (8 x 8) and tabular (5 x 5), nodes coloured by the most similar task (Fig. 5.4), thesis reading",
+            "SOM knowledge bases of the five tasks, linear (8 x 8) and tabular (5 x 5), nodes coloured by the most similar task (Fig. 5.4), author's reading",
+        )
     }
 
     fn reading(&self) -> Option<Reading> {

@@ -48,14 +48,11 @@ impl Experiment for LearningCurves {
     }
 
     fn title(&self) -> &'static str {
-        match self.0 {
-            Reading::Thesis => {
-                "SOM-advised vs epsilon-greedy learning curves on task 5, G_T = 0.3 (Fig. 5.5), thesis reading"
-            }
-            Reading::Author => {
-                "SOM-advised vs epsilon-greedy learning curves on task 5, G_T = 0.3 (Fig. 5.5), author's reading"
-            }
-        }
+        setup::by_reading(
+            self.0,
+            "SOM-advised vs epsilon-greedy learning curves on task 5, G_T = 0.3 (Fig. 5.5), thesis reading",
+            "SOM-advised vs epsilon-greedy learning curves on task 5, G_T = 0.3 (Fig. 5.5), author's reading",
+        )
     }
 
     fn reading(&self) -> Option<Reading> {

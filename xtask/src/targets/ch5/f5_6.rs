@@ -41,14 +41,11 @@ impl Experiment for AdviceTrace {
     }
 
     fn title(&self) -> &'static str {
-        match self.0 {
-            Reading::Thesis => {
-                "similarity to the most similar SOM node and its index over time, task 5 (Fig. 5.6), thesis reading"
-            }
-            Reading::Author => {
-                "similarity to the most similar SOM node and its index over time, task 5 (Fig. 5.6), author's reading"
-            }
-        }
+        setup::by_reading(
+            self.0,
+            "similarity to the most similar SOM node and its index over time, task 5 (Fig. 5.6), thesis reading",
+            "similarity to the most similar SOM node and its index over time, task 5 (Fig. 5.6), author's reading",
+        )
     }
 
     fn reading(&self) -> Option<Reading> {

@@ -61,14 +61,11 @@ impl Experiment for PerTask {
     }
 
     fn title(&self) -> &'static str {
-        match self.0 {
-            Reading::Thesis => {
-                "SOM-advised vs epsilon-greedy average return per task and epsilon (Fig. 5.7), thesis reading"
-            }
-            Reading::Author => {
-                "SOM-advised vs epsilon-greedy average return per task and epsilon (Fig. 5.7), author's reading"
-            }
-        }
+        setup::by_reading(
+            self.0,
+            "SOM-advised vs epsilon-greedy average return per task and epsilon (Fig. 5.7), thesis reading",
+            "SOM-advised vs epsilon-greedy average return per task and epsilon (Fig. 5.7), author's reading",
+        )
     }
 
     fn reading(&self) -> Option<Reading> {

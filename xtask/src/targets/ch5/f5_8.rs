@@ -35,14 +35,11 @@ impl Experiment for PolicyReuseComparison {
     }
 
     fn title(&self) -> &'static str {
-        match self.0 {
-            Reading::Thesis => {
-                "SOM-advised exploration vs PPR on task 5 (Fig. 5.8), thesis reading"
-            }
-            Reading::Author => {
-                "SOM-advised exploration vs PPR on task 5 (Fig. 5.8), author's reading"
-            }
-        }
+        setup::by_reading(
+            self.0,
+            "SOM-advised exploration vs PPR on task 5 (Fig. 5.8), thesis reading",
+            "SOM-advised exploration vs PPR on task 5 (Fig. 5.8), author's reading",
+        )
     }
 
     fn reading(&self) -> Option<Reading> {

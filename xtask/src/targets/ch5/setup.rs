@@ -55,6 +55,12 @@ pub const SOURCES_SEED: u64 = 2018;
 /// The thesis's id of a target under `reading`: `base` for the thesis's,
 /// `base-author` for the author's.
 pub fn target_id(reading: Reading, thesis: &'static str, author: &'static str) -> &'static str {
+    by_reading(reading, thesis, author)
+}
+
+/// `thesis` under the thesis's reading, `author` under the author's (a
+/// target's id, title or parameter).
+pub fn by_reading<T>(reading: Reading, thesis: T, author: T) -> T {
     match reading {
         Reading::Thesis => thesis,
         Reading::Author => author,
@@ -328,16 +334,28 @@ pub fn knowledge_bases<T: AsRef<[f64]>>(
 ) -> Result<Vec<KnowledgeBase>, Ch5Error> {
     let dim = tasks.first().map_or(0, |t| t.as_ref().len());
     let mut rng = run_root(config).child("kb").rng();
-    let mut kb = KnowledgeBase::new(
+    grow_knowledge_base(
         dim,
-        config.initial_side,
-        config.som,
-        config.small_map,
+        (config.initial_side, config.som, config.small_map),
+        tasks,
         &mut rng,
-    )?;
+    )
+}
+
+/// A knowledge base of `dim`-long value functions from a random
+/// `side x side` map, after each addition of `tasks` in order (`[0]` is the
+/// initial map), every draw from `rng`: the one build of every ch. 5 map
+/// (the stimulus world's and the robot's, F5.11).
+pub fn grow_knowledge_base<T: AsRef<[f64]>>(
+    dim: usize,
+    (side, som, small_map): (usize, SomParams, SmallMap),
+    tasks: &[T],
+    rng: &mut rl_core::seed::RlRng,
+) -> Result<Vec<KnowledgeBase>, Ch5Error> {
+    let mut kb = KnowledgeBase::new(dim, side, som, small_map, rng)?;
     let mut kbs = vec![kb.clone()];
     for t in tasks {
-        kb.add_task(t.as_ref(), &mut rng)?;
+        kb.add_task(t.as_ref(), rng)?;
         kbs.push(kb.clone());
     }
     Ok(kbs)
