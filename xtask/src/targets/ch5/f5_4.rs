@@ -19,6 +19,7 @@ use crate::reproduce::report::report_error;
 use crate::reproduce::table::Table;
 use crate::reproduce::{Claim, FigureRef, MdTable, Mode, Reading, ReportSection, write_file};
 use crate::targets::common::{Done, Experiment, RunCell, by_mode, run_id, write_series};
+use som_transfer::{Decay, KnowledgeBase};
 
 /// The thesis's map sides (Fig. 5.4a linear, 5.4b tabular).
 const THESIS_SIDE: [(Representation, usize); 2] =
@@ -67,17 +68,83 @@ pub struct MapOutput {
     /// The same after the five are centred (their mean subtracted): what
     /// tells the tasks apart once their shared component is gone.
     pub centred_cosines: Vec<Vec<f64>>,
-    /// Ablation: a knowledge base built from the centred value functions
-    /// (same parameters, same stream, same order): nodes whose most
-    /// similar centred task is task k.
-    pub centred_nodes_per_task: Vec<usize>,
-    /// That map's node count.
-    pub centred_nodes: usize,
+    /// The map as built ([`MapAblation::name`] "as built"), then the
+    /// ablations: the same build (stream, order of addition) with one
+    /// change each.
+    pub ablations: Vec<MapAblation>,
+}
+
+/// Where a knowledge base's nodes are after the five additions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MapAblation {
+    /// What differs from the build of the reading.
+    pub name: String,
+    /// Nodes of the final map.
+    pub nodes: usize,
+    /// Nodes whose most similar (stored) task is task k (index k - 1).
+    pub nodes_per_task: Vec<usize>,
     /// Each task's cosine to its most similar node of the final map.
     pub winner_similarity: Vec<f64>,
-    /// Mean cosine of the nodes to task 1 after the first addition, and
+    /// Mean cosine of the nodes to task 1 after the first addition and
     /// after the last.
     pub nodes_to_first: (f64, f64),
+}
+
+impl MapAblation {
+    /// Measures the maps `kbs` (after each addition, `[0]` the initial
+    /// map) against the `tasks` they stored.
+    fn measure<T: AsRef<[f64]>>(
+        name: &str,
+        kbs: &[KnowledgeBase],
+        tasks: &[T],
+    ) -> Result<Self, Ch5Error> {
+        let no_map = || Ch5Error::Shared("no map".into());
+        let last = kbs.last().ok_or_else(no_map)?;
+        let first_task = tasks.first().ok_or_else(no_map)?.as_ref();
+        let to_first = |kb: &KnowledgeBase| -> Result<f64, Ch5Error> {
+            let som = kb.som();
+            let mut sum = 0.0;
+            for i in 0..som.len() {
+                sum += som.similarity(i, first_task)?;
+            }
+            Ok(sum / som.len().max(1) as f64)
+        };
+        Ok(MapAblation {
+            name: name.into(),
+            nodes: last.som().len(),
+            nodes_per_task: last.som().nodes_per_task(tasks)?,
+            winner_similarity: tasks
+                .iter()
+                .map(|t| last.most_similar_node(t.as_ref()).map(|(_, c)| c))
+                .collect::<Result<_, _>>()?,
+            nodes_to_first: (to_first(kbs.get(1).ok_or_else(no_map)?)?, to_first(last)?),
+        })
+    }
+}
+
+/// The one-change variants of the knowledge-base build of `config`: a
+/// neighbourhood that fits the map (sigma0 = 1 instead of 50, which spans
+/// every map F5.4 reaches for most of its training) and, under the
+/// thesis's reading, the author's learning-rate decay (tau2 = 1000 instead
+/// of the text's 0.1, after which kappa is negligible from the second
+/// iteration on).
+fn build_ablations(config: &SourcesConfig) -> Vec<(&'static str, SourcesConfig)> {
+    let mut out = vec![];
+    let mut narrow = config.clone();
+    narrow.som.sigma0 = 1.0;
+    out.push(("sigma0 = 1 instead of 50", narrow));
+    if config.reading == Reading::Thesis {
+        let mut slow = config.clone();
+        slow.som.kappa_decay = Decay::Exponential { tau: 1000.0 };
+        let mut both = slow.clone();
+        both.som.sigma0 = 1.0;
+        out.push((
+            "kappa decay tau2 = 1000 (the author's) instead of 0.1",
+            slow,
+        ));
+        out.push(("both: sigma0 = 1 and tau2 = 1000", both));
+    }
+    out
 }
 
 /// Cosine similarity (eq. 5.1) of every pair of `tasks`.
@@ -172,10 +239,7 @@ impl Experiment for SomMaps {
                     late_goals: vec![],
                     task_cosines: vec![],
                     centred_cosines: vec![],
-                    centred_nodes_per_task: vec![],
-                    centred_nodes: 0,
-                    winner_similarity: vec![],
-                    nodes_to_first: (f64::NAN, f64::NAN),
+                    ablations: vec![],
                 });
             }
         };
@@ -186,36 +250,21 @@ impl Experiment for SomMaps {
         let som = kb.som();
         let tasks: Vec<&[f64]> = s.learned.iter().map(|q| q.weights()).collect();
         let centred = centred(&tasks);
-        let centred_kb = setup::knowledge_bases(&cell.config, &centred)?;
-        let centred_som = centred_kb
-            .last()
-            .ok_or_else(|| Ch5Error::Shared("no map".into()))?
-            .som();
-        let to_first = |kb: &som_transfer::KnowledgeBase| -> Result<f64, Ch5Error> {
-            let som = kb.som();
-            let first = tasks
-                .first()
-                .ok_or_else(|| Ch5Error::Shared("no task".into()))?;
-            let mut sum = 0.0;
-            for i in 0..som.len() {
-                sum += som.similarity(i, first)?;
-            }
-            Ok(sum / som.len().max(1) as f64)
-        };
-        let after_first = s
-            .kbs
-            .get(1)
-            .ok_or_else(|| Ch5Error::Shared("no map after the first task".into()))?;
+        let mut ablations = vec![MapAblation::measure("as built", &s.kbs, &tasks)?];
+        let centred_kbs = setup::knowledge_bases(&cell.config, &centred)?;
+        ablations.push(MapAblation::measure(
+            "centred value functions (the five minus their mean)",
+            &centred_kbs,
+            &centred,
+        )?);
+        for (name, config) in build_ablations(&cell.config) {
+            let kbs = setup::knowledge_bases(&config, &tasks)?;
+            ablations.push(MapAblation::measure(name, &kbs, &tasks)?);
+        }
         Ok(MapOutput {
-            winner_similarity: tasks
-                .iter()
-                .map(|t| kb.most_similar_node(t).map(|(_, c)| c))
-                .collect::<Result<_, _>>()?,
-            nodes_to_first: (to_first(after_first)?, to_first(kb)?),
             task_cosines: pairwise_cosines(&tasks)?,
             centred_cosines: pairwise_cosines(&centred)?,
-            centred_nodes_per_task: centred_som.nodes_per_task(&centred)?,
-            centred_nodes: centred_som.len(),
+            ablations,
             diverged: None,
             coords: som.coords().to_vec(),
             best: som
@@ -409,8 +458,8 @@ impl Experiment for SomMaps {
 
 /// The measurement behind "every node is task 1's": the cosines of the
 /// five learned value functions to each other, raw and centred (mean over
-/// the runs, with the range), and the ablation that stores the centred
-/// value functions in a map built the same way.
+/// the runs, with the range), and where the nodes of the map and of its
+/// one-change ablations are.
 fn why_one_task(done: &[Done<SomMaps>]) -> Vec<MdTable> {
     let mut cosines = MdTable::new(
         "Why the maps colour every node by one task: the cosine similarity (eq. 5.1) of each pair of the five learned \
@@ -420,18 +469,19 @@ fn why_one_task(done: &[Done<SomMaps>]) -> Vec<MdTable> {
         &["representation", "task", "1", "2", "3", "4", "5"],
     );
     let mut ablation = MdTable::new(
-        "Where the nodes are: each task's cosine to its best node of the final map, and the nodes' mean cosine to task 1 \
-         after the first and the last addition. Ablation: the same knowledge-base build (parameters, stream, order of \
-         addition) from the centred value functions; nodes per task counts each node's most similar centred task.",
+        "Where the nodes are, and what moves them: for the map as built and for the same build (stream, order of \
+         addition) with one change each, the final map's nodes, how many nodes have task k as their most similar task, \
+         each task's cosine to its best node, and the nodes' mean cosine to task 1 after the first and the last addition \
+         (the centred build is measured against the centred tasks).",
         &[
             "representation",
             "run",
-            "nodes per task 1..5 (as published)",
+            "build",
+            "nodes",
+            "nodes per task 1..5",
+            "every task colours a node",
             "each task's best node: cosine 1..5",
             "nodes' mean cosine to task 1 after task 1 / after task 5",
-            "centred map (nodes)",
-            "nodes per task 1..5 (centred)",
-            "every task colours a node (centred)",
         ],
     );
     for (representation, _) in THESIS_SIDE {
@@ -469,28 +519,30 @@ fn why_one_task(done: &[Done<SomMaps>]) -> Vec<MdTable> {
             .iter()
             .filter(|(c, o)| c.point.representation == representation && o.diverged.is_none())
         {
-            ablation.push(vec![
-                representation.name().into(),
-                c.run.to_string(),
-                format!("{:?}", o.nodes_per_task),
-                o.winner_similarity
-                    .iter()
-                    .map(|c| sig(*c, 3))
-                    .collect::<Vec<_>>()
-                    .join(" "),
-                format!(
-                    "{} / {}",
-                    sig(o.nodes_to_first.0, 4),
-                    sig(o.nodes_to_first.1, 4)
-                ),
-                o.centred_nodes.to_string(),
-                format!("{:?}", o.centred_nodes_per_task),
-                if o.centred_nodes_per_task.iter().all(|&k| k > 0) {
-                    "yes".into()
-                } else {
-                    "no".into()
-                },
-            ]);
+            for v in &o.ablations {
+                ablation.push(vec![
+                    representation.name().into(),
+                    c.run.to_string(),
+                    v.name.clone(),
+                    v.nodes.to_string(),
+                    format!("{:?}", v.nodes_per_task),
+                    if v.nodes_per_task.iter().all(|&k| k > 0) {
+                        "yes".into()
+                    } else {
+                        "no".into()
+                    },
+                    v.winner_similarity
+                        .iter()
+                        .map(|c| sig(*c, 3))
+                        .collect::<Vec<_>>()
+                        .join(" "),
+                    format!(
+                        "{} / {}",
+                        sig(v.nodes_to_first.0, 4),
+                        sig(v.nodes_to_first.1, 4)
+                    ),
+                ]);
+            }
         }
     }
     vec![cosines, ablation]
