@@ -6,7 +6,10 @@
 //!
 //! Each iteration is one step of the whole swarm plus a reactive
 //! controller (turn away from what the IR sees), so criterion's
-//! "elements/s" is robot-steps/s.
+//! "elements/s" is robot-steps/s. Every row runs for both fidelities:
+//! `firmware_*` is the full model ([`Fidelity::Firmware`], the default;
+//! the rows kept their old names without the prefix), `lean_*` the
+//! reduced kinematic model ([`Fidelity::Lean`]) on the same swarm.
 //!
 //! ```text
 //! cargo bench -p evobot-sim --bench swarm
@@ -16,7 +19,7 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use evobot_sim::evobot::arena::{Arena, Obstacle};
 use evobot_sim::geometry::Circle;
-use evobot_sim::swarm::{IrSampling, Swarm, SwarmParams};
+use evobot_sim::swarm::{Fidelity, IrSampling, Swarm, SwarmParams};
 use rl_core::seed::Seed;
 use std::hint::black_box;
 use std::time::Duration;
@@ -27,10 +30,11 @@ fn side_mm(n: usize) -> f64 {
     (6000.0 * (n as f64 / 1000.0).sqrt()).max(1800.0)
 }
 
-fn swarm(n: usize, sampling: IrSampling) -> Swarm {
+fn swarm(n: usize, sampling: IrSampling, fidelity: Fidelity) -> Swarm {
     let side = side_mm(n);
     let params = SwarmParams {
         ir_sampling: sampling,
+        fidelity,
         ..SwarmParams::default()
     };
     // One post in the middle: obstacles are on too.
@@ -67,14 +71,21 @@ fn bench(c: &mut Criterion) {
     g.warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(4))
         .sample_size(20);
-    for (n, sampling, label) in [
+    let rows = [
         (1, IrSampling::EveryStep, "ir_every_step"),
         (100, IrSampling::EveryStep, "ir_every_step"),
         (1000, IrSampling::EveryStep, "ir_every_step"),
         (10_000, IrSampling::EveryStep, "ir_every_step"),
         (1000, IrSampling::AtPackets, "ir_at_packets"),
-    ] {
-        let mut s = swarm(n, sampling);
+        (10_000, IrSampling::AtPackets, "ir_at_packets"),
+    ];
+    let fidelities = [("", Fidelity::Firmware), ("lean_", Fidelity::lean())];
+    for ((n, sampling, label), (prefix, fidelity)) in rows
+        .iter()
+        .flat_map(|r| fidelities.iter().map(move |f| (*r, *f)))
+    {
+        let label = format!("{prefix}{label}");
+        let mut s = swarm(n, sampling, fidelity);
         // Let the swarm spread into its steady state of bumps first.
         for _ in 0..40 {
             control(&mut s);
@@ -93,16 +104,23 @@ fn bench(c: &mut Criterion) {
         .num_threads(1)
         .build()
         .expect("pool");
-    let mut s = swarm(1000, IrSampling::EveryStep);
-    g.throughput(Throughput::Elements(1000));
-    g.bench_function(BenchmarkId::new("ir_every_step_1_thread", 1000), |b| {
-        b.iter(|| {
-            pool.install(|| {
-                control(&mut s);
-                s.step(black_box(0.05)).expect("step");
+    for (prefix, fidelity) in fidelities {
+        let mut s = swarm(1000, IrSampling::EveryStep, fidelity);
+        for _ in 0..40 {
+            control(&mut s);
+            s.step(0.05).expect("step");
+        }
+        g.throughput(Throughput::Elements(1000));
+        let label = format!("{prefix}ir_every_step_1_thread");
+        g.bench_function(BenchmarkId::new(label, 1000), |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    control(&mut s);
+                    s.step(black_box(0.05)).expect("step");
+                })
             })
-        })
-    });
+        });
+    }
     g.finish();
 }
 

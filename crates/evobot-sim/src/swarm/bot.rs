@@ -18,15 +18,16 @@
 //!    its encoders keep counting), and [`Bot::packet`] sends the sensor
 //!    packet when it is due.
 
-use super::params::SwarmParams;
+use super::params::{Fidelity, SwarmParams};
 use super::sensors::{Clock, SwarmReading, gauss};
 use super::world::each3;
 use crate::evobot::Readings;
 use crate::evobot::exact::floor;
-use crate::evobot::firmware::{LEFT, Motor, RIGHT, SpeedLoop, encoder_counts};
+use crate::evobot::firmware::{LEFT, Motor, OUTPUT_LIMIT, RIGHT, SpeedLoop, encoder_counts};
 use crate::evobot::kinematics::{Pose, integrate_with_mid};
 use crate::evobot::power::{Battery, read_current_ma};
 use crate::evobot::reckon::Reckon;
+use crate::geometry::Vec2;
 use rl_core::seed::RlRng;
 
 /// The arc a robot would like to drive this step.
@@ -71,6 +72,173 @@ pub(crate) struct Bot {
     /// [`Bot::commit`]).
     pub mid_theta: f64,
     pub mid_sin_cos: (f64, f64),
+    /// The [`Fidelity::Lean`] model's state (unused by the firmware model).
+    pub lean: LeanState,
+}
+
+/// What a [`Fidelity::Lean`] robot's drive does for its present
+/// set-points and motor scale (recomputed only when they change).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LeanDrive {
+    /// The set-points and scale this was computed for.
+    key: ([i32; 2], [f64; 2]),
+    /// Tread speeds tracked, mm/s: the set-points clamped to the top
+    /// speed the scale allows.
+    target: [f64; 2],
+    /// The outputs the firmware's loop settles at for `target` (the
+    /// packet's motor fields).
+    outputs: [i32; 2],
+    /// The PWM duties of `outputs`.
+    duty: [f64; 2],
+    /// The battery current at `duty`, mA.
+    current_ma: f64,
+}
+
+impl LeanDrive {
+    fn new(params: &SwarmParams, set_points: [i32; 2], scale: [f64; 2]) -> Self {
+        let mut target = [0.0; 2];
+        let mut outputs = [0; 2];
+        let mut duty = [0.0; 2];
+        for side in [LEFT, RIGHT] {
+            let m = &params.robot.motors[side];
+            let sc = scale[side];
+            let top = m.steady_speed(sc);
+            let v = f64::from(set_points[side]).clamp(-top, top);
+            target[side] = v;
+            // The duty at which `steady_speed` gives `v` (its inverse),
+            // in whole percent of the scaled driver as the loop outputs.
+            let d = if v == 0.0 {
+                0.0
+            } else {
+                v.signum() * (m.deadband + (1.0 - m.deadband) * v.abs() / m.max_speed_mm_s)
+            };
+            let u = (100.0 * d / sc).round();
+            let u = u.clamp(-f64::from(OUTPUT_LIMIT), f64::from(OUTPUT_LIMIT)) as i32;
+            outputs[side] = u;
+            duty[side] = (sc * f64::from(u) / 100.0).clamp(-1.0, 1.0);
+        }
+        LeanDrive {
+            key: (set_points, scale),
+            target,
+            outputs,
+            duty,
+            current_ma: params.robot.power.current_ma(duty[LEFT], duty[RIGHT]),
+        }
+    }
+}
+
+/// A [`Fidelity::Lean`] robot's motion state.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LeanState {
+    /// Tread surface speeds `[left, right]`, mm/s.
+    speed: [f64; 2],
+    /// The heading as a unit vector: `(cos, sin)` of the pose's heading,
+    /// to rounding.
+    pub heading: Vec2,
+    /// The heading at the end of the last proposal's arc.
+    target_heading: Vec2,
+    /// Where the body was at the optical flow's last update.
+    span_start: Pose,
+    /// The turn since then, rad (not wrapped).
+    span_dtheta: f64,
+    /// Whether a motor output was non-zero since then.
+    span_driven: bool,
+    drive: LeanDrive,
+}
+
+/// The step's shared constants of [`Fidelity::Lean`]'s speed tracking:
+/// over `dt` seconds a tread at speed `v0` tracking `v` ends at `v + (v0 -
+/// v) decay` having travelled `v dt + (v0 - v) lag` (the exact solution of
+/// `v' = (v_target - v) / tau`; `decay = exp(-dt / tau)`, `lag = tau (1 -
+/// decay)`; both 0 for ideal tracking).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LeanStep {
+    pub dt: f64,
+    pub decay: f64,
+    pub lag: f64,
+}
+
+impl LeanStep {
+    pub fn new(params: &SwarmParams, dt: f64) -> Self {
+        let tau = match params.fidelity {
+            Fidelity::Lean(l) => l.speed_time_constant_ms / 1000.0,
+            Fidelity::Firmware => 0.0,
+        };
+        if tau > 0.0 {
+            let decay = (-dt / tau).exp();
+            LeanStep {
+                dt,
+                decay,
+                lag: tau * (1.0 - decay),
+            }
+        } else {
+            LeanStep {
+                dt,
+                decay: 0.0,
+                lag: 0.0,
+            }
+        }
+    }
+}
+
+/// Turns up to this (rad) use the polynomials of [`rotation`].
+const POLY_TURN: f64 = 0.25;
+
+/// `(sin a, cos a)` for `|a| <= POLY_TURN` by their Taylor polynomials to
+/// the `a^11` and `a^12` terms: the first term left out is below `0.25^13 /
+/// 13! = 1.2e-18`, under the rounding of the sum.
+#[inline]
+pub(crate) fn rotation(a: f64) -> (f64, f64) {
+    // Horner's scheme with the reciprocals folded at compile time (no
+    // division on this path).
+    let a2 = a * a;
+    let s = a
+        * (1.0
+            - a2 * (1.0 / 6.0)
+                * (1.0
+                    - a2 * (1.0 / 20.0)
+                        * (1.0
+                            - a2 * (1.0 / 42.0)
+                                * (1.0 - a2 * (1.0 / 72.0) * (1.0 - a2 * (1.0 / 110.0))))));
+    let c = 1.0
+        - a2 * 0.5
+            * (1.0
+                - a2 * (1.0 / 12.0)
+                    * (1.0
+                        - a2 * (1.0 / 30.0)
+                            * (1.0
+                                - a2 * (1.0 / 56.0)
+                                    * (1.0 - a2 * (1.0 / 90.0) * (1.0 - a2 * (1.0 / 132.0))))));
+    (s, c)
+}
+
+/// `tan(x) / x` for `|x| <= POLY_TURN / 2` by its series to the `x^14`
+/// term (the next, about `5.9e-4 x^16`, is below 1e-18 at 0.125).
+#[inline]
+fn tan_over_x(x: f64) -> f64 {
+    let x2 = x * x;
+    1.0 + x2
+        * (1.0 / 3.0
+            + x2 * (2.0 / 15.0
+                + x2 * (17.0 / 315.0
+                    + x2 * (62.0 / 2835.0
+                        + x2 * (1382.0 / 155_925.0
+                            + x2 * (21_844.0 / 6_081_075.0 + x2 * (929_569.0 / 638_512_875.0)))))))
+}
+
+impl LeanState {
+    fn new(params: &SwarmParams, pose: Pose, speed_loop: &SpeedLoop) -> Self {
+        let heading = Vec2::from_angle(pose.theta);
+        LeanState {
+            speed: [0.0; 2],
+            heading,
+            target_heading: heading,
+            span_start: pose,
+            span_dtheta: 0.0,
+            span_driven: false,
+            drive: LeanDrive::new(params, speed_loop.set_points(), speed_loop.scale()),
+        }
+    }
 }
 
 impl Bot {
@@ -98,8 +266,129 @@ impl Bot {
             packet: None,
             mid_theta: f64::NAN,
             mid_sin_cos: (0.0, 1.0),
+            lean: LeanState::new(params, pose, &SpeedLoop::default()),
             rng,
         }
+    }
+
+    /// The Lean drive for the present set-points and scale.
+    fn lean_drive(&self, params: &SwarmParams) -> LeanDrive {
+        let key = (self.speed_loop.set_points(), self.speed_loop.scale());
+        if key == self.lean.drive.key {
+            self.lean.drive
+        } else {
+            LeanDrive::new(params, key.0, key.1)
+        }
+    }
+
+    /// The motor outputs `[left, right]` (-100..=100): the speed loop's, or
+    /// for [`Fidelity::Lean`] the ones it would settle at.
+    pub fn outputs(&self, params: &SwarmParams) -> [i32; 2] {
+        match params.fidelity {
+            Fidelity::Firmware => self.speed_loop.outputs(),
+            Fidelity::Lean(_) => self.lean_drive(params).outputs,
+        }
+    }
+
+    /// The PWM duties `[left, right]` of [`Bot::outputs`].
+    pub fn duty(&self, params: &SwarmParams) -> [f64; 2] {
+        match params.fidelity {
+            Fidelity::Firmware => [self.speed_loop.duty(LEFT), self.speed_loop.duty(RIGHT)],
+            Fidelity::Lean(_) => self.lean_drive(params).duty,
+        }
+    }
+
+    /// Lean: part 1 of a step from `pose` (see [`LeanStep`] and
+    /// [`LeanParams`](super::LeanParams)): the treads track their
+    /// set-points, the body's arc follows from their travel (no slip), the
+    /// heading vector turns by a rotation. No random draw, no `sin_cos`
+    /// for turns up to [`POLY_TURN`].
+    pub fn propose_lean(&mut self, params: &SwarmParams, pose: Pose, k: &LeanStep) -> Proposal {
+        // The obstacle stop acts whenever the outputs drive forward with
+        // the flag up (the firmware checks at each loop tick).
+        if self.obstacle_flag {
+            self.obstacle_check(params);
+        }
+        let key = (self.speed_loop.set_points(), self.speed_loop.scale());
+        if key != self.lean.drive.key {
+            self.lean.drive = LeanDrive::new(params, key.0, key.1);
+        }
+        let drive = &self.lean.drive;
+        let mut travel = [0.0; 2];
+        for side in [LEFT, RIGHT] {
+            let v = drive.target[side];
+            let e = self.lean.speed[side] - v;
+            travel[side] = v * k.dt + e * k.lag;
+            self.lean.speed[side] = v + e * k.decay;
+            self.wheel_travel_mm[side] += travel[side];
+        }
+        self.driven = drive.outputs != [0, 0];
+        self.battery.drain(drive.current_ma, k.dt);
+        // Eq. A.1: mean travel and turn of the step.
+        let d = (travel[RIGHT] + travel[LEFT]) / 2.0;
+        let turn = (travel[RIGHT] - travel[LEFT]) / params.robot.wheelbase_mm;
+        // (One division per robot-step; the polynomials below have none.)
+        let h = self.lean.heading;
+        let (offset, end_heading) = if turn.abs() <= POLY_TURN {
+            let (s, c) = rotation(turn);
+            let e = Vec2::new(h.x * c - h.y * s, h.y * c + h.x * s);
+            // One Newton step back to unit length (rounding only).
+            let n = 1.5 - 0.5 * (e.x * e.x + e.y * e.y);
+            let e = Vec2::new(e.x * n, e.y * n);
+            // The chord of the arc: along the mean of the start and end
+            // headings (length cos(turn / 2)), of length d sinc(turn / 2).
+            let f = 0.5 * d * tan_over_x(0.5 * turn);
+            (Vec2::new(f * (h.x + e.x), f * (h.y + e.y)), e)
+        } else {
+            let half = turn / 2.0;
+            let (s, c) = (pose.theta + half).sin_cos();
+            let chord = d * half.sin() / half;
+            (
+                Vec2::new(chord * c, chord * s),
+                Vec2::from_angle(pose.theta + turn),
+            )
+        };
+        self.lean.target_heading = end_heading;
+        Proposal {
+            target: Pose::new(pose.x + offset.x, pose.y + offset.y, pose.theta + turn),
+            reach_mm: d.abs(),
+        }
+    }
+
+    /// Lean: part 3. The body moved from `old` to `new`, keeping its arc's
+    /// turn; the flow sees the motion at the next packet
+    /// ([`Bot::flush_flow`]).
+    pub fn commit_lean(&mut self, old: Pose, new: Pose, blocked: bool) {
+        self.blocked = blocked;
+        self.lean.heading = self.lean.target_heading;
+        self.lean.span_dtheta += new.theta - old.theta;
+        self.lean.span_driven |= self.driven;
+    }
+
+    /// Lean: feeds the body's net motion since the last flush (the body
+    /// is now at `pose`) to the optical flow in one update, in the frame of
+    /// the span's mid heading. A no-op for the firmware model.
+    pub fn flush_flow(&mut self, params: &SwarmParams, pose: Pose) {
+        if !params.fidelity.is_lean() {
+            return;
+        }
+        let l = &mut self.lean;
+        let (ex, ey) = (pose.x - l.span_start.x, pose.y - l.span_start.y);
+        if ex != 0.0 || ey != 0.0 || l.span_dtheta != 0.0 || l.span_driven {
+            let (s, c) = (l.span_start.theta + l.span_dtheta / 2.0).sin_cos();
+            let forward = ex * c + ey * s;
+            let left = -ex * s + ey * c;
+            self.reckon.update(
+                &params.robot.flow,
+                forward,
+                left,
+                l.span_dtheta,
+                l.span_driven,
+            );
+        }
+        l.span_start = pose;
+        l.span_dtheta = 0.0;
+        l.span_driven = false;
     }
 
     pub fn encoder_counts(&self, params: &SwarmParams) -> [i32; 2] {
@@ -141,7 +430,7 @@ impl Bot {
     /// The firmware's `bt_shell_run` reaction to the obstacle flag: both
     /// outputs forward and the flag up zeroes the set-points.
     fn obstacle_check(&mut self, params: &SwarmParams) {
-        let [l, r] = self.speed_loop.outputs();
+        let [l, r] = self.outputs(params);
         if params.robot.obstacle_stop.enabled && self.obstacle_flag && l > 0 && r > 0 {
             self.speed_loop.move_motors(0, 0);
             self.obstacle_flag = false;
@@ -254,10 +543,11 @@ impl Bot {
     /// then the firmware's `reckon.reset()` and obstacle flag, as
     /// `VirtualEvoBot::sample` does.
     pub fn packet(&mut self, params: &SwarmParams, robot: usize, pose: Pose, t1_ms: f64) {
+        self.flush_flow(params, pose);
         let p = &params.robot;
         let local = self.clock.local_ms(t1_ms);
         let time_ms = floor(local.max(0.0)) as u64;
-        let duty = [self.speed_loop.duty(LEFT), self.speed_loop.duty(RIGHT)];
+        let duty = self.duty(params);
         let current = p.power.current_ma(duty[LEFT], duty[RIGHT]);
         let current_ma = read_current_ma(&p.power, current, &mut self.rng);
         let voltage_v = self.battery.voltage_v(&p.power, current, &mut self.rng);
@@ -267,7 +557,7 @@ impl Bot {
             .yaw_reading_deg(pose.theta - self.boot_theta, time_ms, &mut self.rng);
         let (flow_dx_mm, flow_dy_mm, flow_dyaw_deg) = self.reckon.flow(&p.flow, &mut self.rng);
         let [encoder_left, encoder_right] = self.encoder_counts(params);
-        let [motor_left, motor_right] = self.speed_loop.outputs();
+        let [motor_left, motor_right] = self.outputs(params);
         let span_s = (t1_ms - self.last_packet_world_ms) / 1000.0;
         let rate = if span_s > 0.0 {
             (pose.theta - self.last_packet_theta).to_degrees() / span_s
@@ -309,5 +599,44 @@ impl Bot {
             gyro_z_deg_s,
             world_time_ms: t1_ms,
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The rotation's polynomials are `sin` and `cos` to rounding over
+        /// their whole range, and `tan_over_x` is `tan(x) / x`.
+        #[test]
+        fn prop_lean_polynomials_are_the_functions(a in -POLY_TURN..=POLY_TURN) {
+            let (s, c) = rotation(a);
+            prop_assert!((s - a.sin()).abs() <= 2e-17 + 2.0 * f64::EPSILON * a.abs(), "{} {}", s, a.sin());
+            prop_assert!((c - a.cos()).abs() <= 2.0 * f64::EPSILON, "{} {}", c, a.cos());
+            let x = a / 2.0;
+            let exact = if x == 0.0 { 1.0 } else { x.tan() / x };
+            prop_assert!((tan_over_x(x) - exact).abs() <= 4.0 * f64::EPSILON);
+        }
+    }
+
+    /// The drive Lean tracks: set-points clamped to the top speed of the
+    /// scaled driver, outputs the duty whose steady speed is the set-point.
+    #[test]
+    fn lean_drive_clamps_and_inverts_the_motor_curve() {
+        let p = SwarmParams {
+            fidelity: Fidelity::lean(),
+            ..SwarmParams::default()
+        };
+        let d = LeanDrive::new(&p, [100, -500], [1.0, 0.5]);
+        let m = p.robot.motors[LEFT];
+        assert_eq!(d.target[LEFT], 100.0);
+        // Half scale: the top speed is the steady speed at half duty.
+        assert_eq!(d.target[RIGHT], -p.robot.motors[RIGHT].steady_speed(0.5));
+        assert_eq!(d.outputs[RIGHT], -100);
+        let u = d.outputs[LEFT];
+        assert!((m.steady_speed(f64::from(u) / 100.0) - 100.0).abs() < m.max_speed_mm_s / 100.0);
+        assert_eq!(LeanDrive::new(&p, [0, 0], [1.0; 2]).outputs, [0, 0]);
     }
 }

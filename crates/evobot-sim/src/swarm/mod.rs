@@ -16,6 +16,13 @@
 //! - parallel stepping (rayon) that is bit-for-bit deterministic for any
 //!   thread count.
 //!
+//! **Fidelity.** [`SwarmParams::fidelity`] chooses the robot model:
+//! [`Fidelity::Firmware`] (the default) runs all of the above every step;
+//! [`Fidelity::Lean`] is a kinematic model for large swarms that keeps the
+//! world, the collisions, the IR rays and every reading with its noise,
+//! and drops the speed loop's per-step work, the per-step noise and the
+//! per-step trigonometry ([`LeanParams`] lists exactly what changes).
+//!
 //! Modules: [`params`] (constants), [`sensors`] (gyro, clocks, packets,
 //! the per-robot reading [`SwarmReading`]), [`spatial`] (the grid), [`contact`] (how far a
 //! blocked body moves),
@@ -50,7 +57,7 @@ pub mod spatial;
 pub mod world;
 
 pub use error::SwarmError;
-pub use params::{IrSampling, PacketSchedule, SwarmParams};
+pub use params::{Fidelity, IrSampling, LeanParams, PacketSchedule, SwarmParams};
 /// The seed [`Swarm::new`] takes, re-exported for crates that build swarms
 /// without depending on rl-core themselves (evobot-proto's shared world).
 pub use rl_core::seed::Seed;

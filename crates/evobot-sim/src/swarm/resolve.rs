@@ -81,6 +81,9 @@ pub(crate) struct Resolver {
     group: Vec<u32>,
     links: Vec<Links>,
     items: Vec<Item>,
+    /// Scratch for the counting sort of `items` by group.
+    sorted: Vec<Item>,
+    starts: Vec<u32>,
     /// Tests only: every robot in one group, which is the plain serial
     /// loop in robot order (the reference the groups must equal).
     #[cfg(test)]
@@ -195,9 +198,40 @@ impl Resolver {
                 });
             }
         }
-        // Each group's members together, in robot order.
-        self.items
-            .sort_unstable_by_key(|it| (u64::from(it.group) << 32) | u64::from(it.robot));
+        // Each group's members together, in robot order: `items` is in
+        // robot order, so a stable counting sort by group (ids are robot
+        // indices) gives the order of sorting by (group, robot), in O(n).
+        self.starts.clear();
+        self.starts.resize(n + 1, 0);
+        for it in &self.items {
+            self.starts[it.group as usize + 1] += 1;
+        }
+        let mut sum = 0;
+        for c in &mut self.starts {
+            sum += *c;
+            *c = sum;
+        }
+        self.sorted.clear();
+        self.sorted.resize(
+            self.items.len(),
+            Item {
+                group: NONE,
+                robot: NONE,
+                pose: Pose::new(0.0, 0.0, 0.0),
+                reached: false,
+            },
+        );
+        for it in &self.items {
+            let slot = &mut self.starts[it.group as usize];
+            self.sorted[*slot as usize] = *it;
+            *slot += 1;
+        }
+        std::mem::swap(&mut self.items, &mut self.sorted);
+        debug_assert!(
+            self.items
+                .windows(2)
+                .all(|w| (w[0].group, w[0].robot) < (w[1].group, w[1].robot))
+        );
         let group = &self.group[..];
         let snapshot = &*current;
         let settle = |members: &mut [Item]| settle_group(scene, group, snapshot, members);

@@ -3,7 +3,9 @@
 //! One [`Swarm::step`] of `dt` seconds:
 //!
 //! 1. **propose** (parallel): every robot runs its motors and firmware
-//!    speed loop over the step and proposes the arc its treads drive;
+//!    speed loop over the step and proposes the arc its treads drive
+//!    ([`Fidelity::Lean`]: its treads track their set-points and the
+//!    heading vector turns, see [`LeanParams`](super::LeanParams));
 //! 2. **screen** (parallel): a robot whose arc end overlaps no wall, no
 //!    obstacle, and neither the start nor the end of any other robot's arc
 //!    is *free* and moves to its arc end;
@@ -41,14 +43,13 @@
 //! density.
 
 use super::SwarmError;
-use super::bot::{Bot, Proposal};
-use super::params::{IrSampling, PacketSchedule, SwarmParams};
+use super::bot::{Bot, LeanStep, Proposal};
+use super::params::{Fidelity, IrSampling, PacketSchedule, SwarmParams};
 use super::resolve::{Resolver, Scene};
 use super::sensors::SwarmReading;
 use super::spatial::Grid;
 use crate::evobot::ImuReading;
 use crate::evobot::arena::{Arena, Obstacle};
-use crate::evobot::firmware::{LEFT, RIGHT};
 use crate::evobot::kinematics::{Pose, wrap_angle};
 use crate::evobot::power::read_current_ma;
 use crate::evobot::reckon::{FlowCalibration, FlowSensors};
@@ -111,6 +112,9 @@ pub struct Swarm {
     packets: Vec<SwarmReading>,
     spare_centres: Vec<Vec2>,
     spare_poses: Vec<Pose>,
+    /// `(cos, sin)` of the IR sensors' angles, for [`Fidelity::Lean`]'s
+    /// ray directions (the heading vector turned by them).
+    ir_turns: [Vec2; 3],
 }
 
 /// [`Arena::body_is_free`] with a shortcut: a body clear of every
@@ -198,6 +202,7 @@ impl Swarm {
             packets: Vec::new(),
             spare_centres: Vec::new(),
             spare_poses: Vec::new(),
+            ir_turns: each3(|k| Vec2::from_angle(params.robot.ir.angles_deg[k].to_radians())),
         })
     }
 
@@ -234,6 +239,7 @@ impl Swarm {
             packets: Vec::new(),
             spare_centres: Vec::new(),
             spare_poses: Vec::new(),
+            ir_turns: self.ir_turns,
         }
     }
 
@@ -301,7 +307,7 @@ impl Swarm {
 
     /// Robot `robot`'s motor outputs `[left, right]`, -100..=100.
     pub fn motor_outputs(&self, robot: usize) -> Result<[i32; 2], SwarmError> {
-        Ok(self.bots[self.index(robot)?].speed_loop.outputs())
+        Ok(self.bots[self.index(robot)?].outputs(&self.params))
     }
 
     /// Robot `robot`'s charge drawn from its battery, mAh.
@@ -524,7 +530,8 @@ impl Swarm {
     // world; they draw from the robot's own stream) ----
 
     /// The legacy `s` command: motor outputs to 0, set-points and
-    /// integrators kept (the next speed-loop tick drives again).
+    /// integrators kept (the next speed-loop tick drives again). With
+    /// [`Fidelity::Lean`], which has no loop ticks, it has no effect.
     pub fn zero_outputs(&mut self, robot: usize) -> Result<(), SwarmError> {
         let i = self.index(robot)?;
         self.bots[i].speed_loop.zero_outputs();
@@ -550,6 +557,8 @@ impl Swarm {
         calibration: FlowCalibration,
     ) -> Result<bool, SwarmError> {
         let i = self.index(robot)?;
+        // Lean: the motion so far is counted at the old calibration.
+        self.bots[i].flush_flow(&self.params, self.poses[i]);
         Ok(self.bots[i].reckon.set_calibration(calibration))
     }
 
@@ -558,6 +567,7 @@ impl Swarm {
     pub fn reset_odometry(&mut self, robot: usize) -> Result<(), SwarmError> {
         let i = self.index(robot)?;
         let pose = self.poses[i];
+        self.bots[i].flush_flow(&self.params, pose);
         self.bots[i].reckon.reset(pose);
         Ok(())
     }
@@ -583,8 +593,9 @@ impl Swarm {
             &self.centres,
             self.poses[i],
         );
+        let dirs = ir_dirs(p, &self.ir_turns, pose, &self.bots[i]);
         self.bots[i].read_ir(p, |blind| {
-            ir_distances(p, arena, grid, centres, i, pose, blind)
+            ir_distances(p, arena, grid, centres, i, pose, &dirs, blind)
         });
     }
 
@@ -651,6 +662,7 @@ impl Swarm {
         let i = self.index(robot)?;
         let (flow, pose) = (self.params.robot.flow, self.poses[i]);
         let b = &mut self.bots[i];
+        b.flush_flow(&self.params, pose);
         let s = b.reckon.sensors(&flow, &mut b.rng);
         b.reckon.reset(pose);
         Ok(s)
@@ -661,7 +673,7 @@ impl Swarm {
         let i = self.index(robot)?;
         let power = self.params.robot.power;
         let b = &mut self.bots[i];
-        let (left, right) = (b.speed_loop.duty(LEFT), b.speed_loop.duty(RIGHT));
+        let [left, right] = b.duty(&self.params);
         let current = power.current_ma(left, right);
         Ok(read_current_ma(&power, current, &mut b.rng))
     }
@@ -716,8 +728,14 @@ impl Swarm {
         let two_r2 = (2.0 * r) * (2.0 * r);
 
         // 1. Propose.
+        let lean = p.fidelity.is_lean();
+        let lean_step = LeanStep::new(&p, dt_s);
         let propose = |((b, &pose), out): ((&mut Bot, &Pose), &mut Proposal)| {
-            *out = b.propose(&p, pose, t0, dt_ms)
+            *out = if lean {
+                b.propose_lean(&p, pose, &lean_step)
+            } else {
+                b.propose(&p, pose, t0, dt_ms)
+            }
         };
         if sequential {
             self.bots
@@ -853,19 +871,25 @@ impl Swarm {
         self.spare_poses = std::mem::replace(&mut self.poses, new_poses);
         let old_poses = &self.spare_poses;
         {
-            let (grid, centres, poses, arena, free) = (
+            let (grid, centres, poses, arena, free, turns) = (
                 &self.grid,
                 &self.centres,
                 &self.poses,
                 &self.arena,
                 &self.free,
+                &self.ir_turns,
             );
             let sense = |(i, b): (usize, &mut Bot)| {
-                b.commit(&p, old_poses[i], poses[i], !free[i]);
+                if lean {
+                    b.commit_lean(old_poses[i], poses[i], !free[i]);
+                } else {
+                    b.commit(&p, old_poses[i], poses[i], !free[i]);
+                }
                 let due = p.packet_schedule == PacketSchedule::Own && b.packet_due(t1);
                 if due || p.ir_sampling == IrSampling::EveryStep {
+                    let dirs = ir_dirs(&p, turns, poses[i], b);
                     b.read_ir(&p, |blind| {
-                        ir_distances(&p, arena, grid, centres, i, poses[i], blind)
+                        ir_distances(&p, arena, grid, centres, i, poses[i], &dirs, blind)
                     });
                 }
                 b.packet = None;
@@ -906,6 +930,7 @@ impl Swarm {
 /// ([`Grid::cast_fan`]), less the mount radius: the stretch from the centre
 /// to the mount point lies inside the robot's own body, which no other
 /// body overlaps, so the first robot hit is the same.
+#[allow(clippy::too_many_arguments)]
 fn ir_distances(
     p: &SwarmParams,
     arena: &Arena,
@@ -913,25 +938,45 @@ fn ir_distances(
     centres: &[Vec2],
     i: usize,
     pose: Pose,
+    dirs: &[Vec2; 3],
     blind: [f64; 3],
 ) -> [f64; 3] {
     let ir = &p.robot.ir;
     let c = centre(pose);
     let r = p.robot.body_radius_mm;
     let m = ir.mount_radius_mm;
-    let a = ir.angles_deg;
-    let dirs = each3(|k| Vec2::from_angle(pose.theta + a[k].to_radians()));
     let walls = each3(|k| {
         arena
             .cast_along(c.along(dirs[k], m), dirs[k])
             .min(p.ir_range_mm)
     });
     let reach = each3(|k| walls[k].min(blind[k]) + m);
-    let robots = grid.cast_fan(centres, r, c, &dirs, i, reach);
+    let robots = grid.cast_fan(centres, r, c, dirs, i, reach);
     each3(|k| {
         let t = (robots[k] - m).max(0.0).min(walls[k]);
         if t >= p.ir_range_mm { f64::INFINITY } else { t }
     })
+}
+
+/// The directions of a robot's three IR rays: the firmware model turns
+/// the pose's heading by each sensor's angle (`sin_cos` of the sum);
+/// [`Fidelity::Lean`] turns the heading vector by the angles' fixed
+/// `(cos, sin)` in `turns` (no trigonometry).
+#[inline]
+fn ir_dirs(p: &SwarmParams, turns: &[Vec2; 3], pose: Pose, b: &Bot) -> [Vec2; 3] {
+    match p.fidelity {
+        Fidelity::Firmware => {
+            let a = p.robot.ir.angles_deg;
+            each3(|k| Vec2::from_angle(pose.theta + a[k].to_radians()))
+        }
+        Fidelity::Lean(_) => {
+            let h = b.lean.heading;
+            each3(|k| {
+                let t = turns[k];
+                Vec2::new(h.x * t.x - h.y * t.y, h.y * t.x + h.x * t.y)
+            })
+        }
+    }
 }
 
 /// `[f(0), f(1), f(2)]`, inlined (`[T; 3]::map` goes through `try_map`,
