@@ -143,14 +143,58 @@ impl SparseTraces {
         // no noted slot is moved before its turn), and the positions of the
         // others are left alone. List order never matters: each weight
         // appears once, so the weight update is order-independent.
+        self.decay(None);
+        self.remove_expired();
+    }
+
+    /// Multiplies every trace by the factor, after adding `step` times the
+    /// trace to its weight if `apply` is given (eq. 2.7 then 2.8), and
+    /// notes the entries that fall below the threshold in `expired`,
+    /// ascending.
+    ///
+    /// The decay goes eight entries at a time: multiply them and note
+    /// branch-free whether any expired, and only then look for which. Few
+    /// entries expire per step, so most blocks are never scanned; the
+    /// values and the expired slots are those of the one-entry-at-a-time
+    /// loop.
+    #[inline]
+    fn decay(&mut self, apply: Option<(&mut [f64], f64)>) {
         let (factor, threshold) = (self.factor, self.threshold);
+        let expires = |v: f64| !(v != 0.0 && v >= threshold);
         self.expired.clear();
-        for (k, v) in self.value.iter_mut().enumerate() {
+        if let Some((weights, step)) = apply {
+            for (&i, &v) in self.index.iter().zip(&self.value) {
+                weights[i as usize] += step * v;
+            }
+        }
+        let len = self.value.len();
+        for (b, block) in self.value.chunks_exact_mut(8).enumerate() {
+            // A fixed eight lanes, so the multiply and the test unroll.
+            let mut any = false;
+            for v in block.iter_mut() {
+                *v *= factor;
+                any |= expires(*v);
+            }
+            if any {
+                for (k, &v) in block.iter().enumerate() {
+                    if expires(v) {
+                        self.expired.push((b * 8 + k) as u32);
+                    }
+                }
+            }
+        }
+        for k in len - len % 8..len {
+            let v = &mut self.value[k];
             *v *= factor;
-            if !(*v != 0.0 && *v >= threshold) {
+            if expires(*v) {
                 self.expired.push(k as u32);
             }
         }
+    }
+
+    /// Drops the entries noted by [`decay`](Self::decay).
+    #[inline]
+    fn remove_expired(&mut self) {
         while let Some(k) = self.expired.pop() {
             let k = k as usize;
             self.position[self.index[k] as usize] = ABSENT;
@@ -219,9 +263,21 @@ impl SparseTraces {
                 num_actions: columns,
             });
         }
-        for (&i, &v) in self.index.iter().zip(&self.value) {
-            if i as usize % columns == column {
-                weights[i as usize] += step * v;
+        // `i % columns` is an integer division per entry; with a power of
+        // two columns (the four actions of chapter 5's worlds) the same
+        // column is `i & (columns - 1)`, without the division.
+        if columns.is_power_of_two() {
+            let mask = columns - 1;
+            for (&i, &v) in self.index.iter().zip(&self.value) {
+                if i as usize & mask == column {
+                    weights[i as usize] += step * v;
+                }
+            }
+        } else {
+            for (&i, &v) in self.index.iter().zip(&self.value) {
+                if i as usize % columns == column {
+                    weights[i as usize] += step * v;
+                }
             }
         }
         Ok(())
@@ -231,8 +287,9 @@ impl SparseTraces {
     /// 2.8 together.
     #[inline]
     pub fn apply_and_advance(&mut self, weights: &mut [f64], step: f64) -> Result<()> {
-        self.apply(weights, step)?;
-        self.advance();
+        self.check_len(weights)?;
+        self.decay(Some((weights, step)));
+        self.remove_expired();
         Ok(())
     }
 

@@ -23,6 +23,13 @@
 //!   beside the naive scan of rl-core's cosine per node (`naive_scan`,
 //!   what `most_similar_node` did before); the peer times MiniSom's
 //!   `winner(x)` with cosine activation on the same map shape.
+//! - `f5_9_addition/nodes_N`: one knowledge-base addition as F5.9's
+//!   author reading runs it (`SomParams::author()` with 300 passes, square
+//!   growth with G_T 0.3 capped at the map's size): a map of N random
+//!   576-dimensional nodes (64 features x 9 actions) plus one task, 300
+//!   passes of N + 1 steps. N = 9 and 16 are the sizes F5.9's maps reach;
+//!   64 shows how the input-span step grows with N. No peer (MiniSom has
+//!   no knowledge base); compared against older builds of this crate.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::RngExt;
@@ -123,5 +130,39 @@ fn lookup(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, kb, epoch, lookup);
+fn f5_9_addition(c: &mut Criterion) {
+    let dim = 64 * 9;
+    let mut g = c.benchmark_group("f5_9_addition");
+    g.sample_size(10).measurement_time(Duration::from_secs(6));
+    for side in [3usize, 4, 8] {
+        let n = side * side;
+        let mut rng = Seed::root(11).child("f5_9").rng();
+        let task: Vec<f64> = (0..dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let w0: Vec<f64> = (0..n * dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut p = SomParams::author();
+        p.iterations = 300;
+        p.max_nodes = n;
+        let mut kb = KnowledgeBase::new(dim, 2, p, SmallMap::Reinitialise, &mut rng).unwrap();
+        // One addition first, so the map's nodes are among the inputs of
+        // the next (`tasks_added > 0`); then the map of N nodes.
+        p.max_nodes = 4;
+        kb.som_mut().set_params(p).unwrap();
+        kb.add_task(&task, &mut rng).unwrap();
+        p.max_nodes = n;
+        *kb.som_mut() = Som::from_weights(side, side, dim, w0, p).unwrap();
+        g.bench_function(format!("nodes_{n}"), |b| {
+            b.iter_batched(
+                || (kb.clone(), Seed::root(1).rng()),
+                |(mut kb, mut rng)| {
+                    kb.add_task(black_box(&task), &mut rng).unwrap();
+                    kb
+                },
+                criterion::BatchSize::LargeInput,
+            )
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, kb, epoch, lookup, f5_9_addition);
 criterion_main!(benches);

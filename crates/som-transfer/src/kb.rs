@@ -95,10 +95,13 @@ impl KnowledgeBase {
     /// (for the first task, on `task` alone, as the author's code does).
     pub fn add_task(&mut self, task: &[f64], rng: &mut RlRng) -> Result<TrainReport> {
         check_inputs(&[task], self.som.dim())?;
+        // The old nodes' weights are copied (the map moves them while it
+        // trains); the rest of the map (positions, index) is not needed.
+        let dim = self.som.dim();
+        let old = self.som.weights().to_vec();
         let mut inputs: Vec<&[f64]> = Vec::with_capacity(self.som.len() + 1);
-        let old = self.som.clone();
         if self.tasks_added > 0 {
-            inputs.extend((0..old.len()).map(|i| old.node(i)));
+            inputs.extend(old.chunks_exact(dim));
         }
         inputs.push(task);
         let n0 = self.initial_side * self.initial_side;
@@ -106,8 +109,8 @@ impl KnowledgeBase {
             self.som = Som::random(
                 self.initial_side,
                 self.initial_side,
-                old.dim(),
-                *old.params(),
+                dim,
+                *self.som.params(),
                 rng,
             )?;
         }
@@ -154,4 +157,54 @@ impl KnowledgeBase {
 impl rl_core::persist::Persist for KnowledgeBase {
     const KIND: &'static str = "som-transfer/KnowledgeBase";
     const SCHEMA: u16 = 1;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{GrowthKind, NewNodeError, SquareGrowth};
+    use rand::RngExt;
+    use rl_core::seed::Seed;
+
+    /// F5.9's additions (section 5.4.1, Fig. 5.9) on random tasks, hashed
+    /// over every node weight after every addition.
+    fn digest(mut p: SomParams, small_map: SmallMap, dim: usize, additions: usize) -> (u64, usize) {
+        p.growth = GrowthKind::Square(SquareGrowth::new(0.3, NewNodeError::Zero).unwrap());
+        p.max_nodes = 256;
+        let mut rng = Seed::root(5).rng();
+        let tasks: Vec<Vec<f64>> = (0..200)
+            .map(|_| (0..dim).map(|_| rng.random::<f64>() - 0.3).collect())
+            .collect();
+        let mut kb = KnowledgeBase::new(dim, 2, p, small_map, &mut rng).unwrap();
+        let mut h = 0u64;
+        for k in 0..additions {
+            kb.add_task(&tasks[k % tasks.len()], &mut rng).unwrap();
+            for x in kb.som().weights() {
+                h = h.rotate_left(5) ^ x.to_bits();
+            }
+        }
+        (h, kb.som().len())
+    }
+
+    /// The input-span step's shortcuts (the start-node coefficients kept
+    /// as one number per node, dot products taken from the Gram matrix,
+    /// the neighbourhood table cached per pass, steps skipped once kappa
+    /// is 0) change no bit: the digests are those of the implementation
+    /// before them (computed with it on 2026-12-15). The author's case
+    /// grows the map from 4 to 16 nodes and re-initialises it while small;
+    /// the thesis text's case runs the kappa-underflow path.
+    #[test]
+    fn f5_9_additions_are_bit_for_bit_those_before_the_shortcuts() {
+        let mut author = SomParams::author();
+        author.iterations = 300;
+        assert_eq!(
+            digest(author, SmallMap::Reinitialise, 8, 40),
+            (0x6e0c56661678c3b3, 16)
+        );
+        let thesis = SomParams::thesis_text(0.1).unwrap();
+        assert_eq!(
+            digest(thesis, SmallMap::Keep, 8, 40),
+            (0xd6f26b433a74a7ac, 4)
+        );
+    }
 }

@@ -201,6 +201,14 @@ fn select(scores: &[f64], tie_break: TieBreak, rng: &mut RlRng) -> (usize, f64) 
     best
 }
 
+/// The cached neighbourhood factors of [`Som::coefficients`], valid for
+/// one `(node generation, sigma)`.
+#[derive(Debug, Default)]
+pub(crate) struct NeighbourTable {
+    key: Option<(u64, u64)>,
+    values: Vec<f64>,
+}
+
 /// How the inputs of a run are drawn.
 pub(crate) enum Plan<'a> {
     Random,
@@ -662,7 +670,7 @@ impl Som {
         };
         let mut growth_events = 0;
         let mut steps = 0;
-        let (mut table, mut coefs) = (Vec::new(), Vec::new());
+        let (mut table, mut coefs) = (NeighbourTable::default(), Vec::new());
         // Scores of every node for the next input, computed while the
         // current step updates the nodes (one pass over the weights per
         // step); valid for `(input, generation)`.
@@ -790,23 +798,38 @@ impl Som {
 
     /// The step size `kappa h(d(winner, j))` of every node `j` (0 for nodes
     /// not updated: below the cutoff, or underflowed).
+    ///
+    /// `table` caches the one-axis Gaussian factors `exp(-k^2 / 2 sigma^2)`
+    /// of [`Neighbourhood::GaussianSquared`] for one `(sigma, node set)`:
+    /// within a pass of [`crate::Schedule::Passes`] sigma is fixed and the
+    /// nodes change only when the map grows, so the exponentials are
+    /// computed once per pass instead of once per step. The values are the
+    /// same expressions of the same numbers, so the coefficients are those
+    /// of recomputing them every step, bit for bit.
     pub(crate) fn coefficients(
         &self,
         win: usize,
         sigma: f64,
         kappa: f64,
-        table: &mut Vec<f64>,
+        table: &mut NeighbourTable,
         out: &mut Vec<f64>,
     ) {
         let p = &self.params;
         let (wr, wc) = self.coords[win];
         let d2s = 2.0 * sigma * sigma;
         if p.neighbourhood == Neighbourhood::GaussianSquared {
-            let (r0, c0, r1, c1) = self.bounds();
-            let extent = (r1 - r0).max(c1 - c0) as usize + 1;
-            table.clear();
-            table.extend((0..extent).map(|k| (-((k * k) as f64) / d2s).exp()));
+            let key = (self.generation, sigma.to_bits());
+            if table.key != Some(key) {
+                let (r0, c0, r1, c1) = self.bounds();
+                let extent = (r1 - r0).max(c1 - c0) as usize + 1;
+                table.values.clear();
+                table
+                    .values
+                    .extend((0..extent).map(|k| (-((k * k) as f64) / d2s).exp()));
+                table.key = Some(key);
+            }
         }
+        let table = &table.values;
         out.clear();
         out.extend(self.coords.iter().map(|&(r, c)| {
             let (dr, dc) = (
@@ -821,6 +844,16 @@ impl Som {
             };
             if h < p.cutoff { 0.0 } else { h * kappa }
         }));
+    }
+
+    /// Whether every coefficient [`Som::coefficients`] would return for
+    /// `(sigma, kappa)` is exactly 0, whatever the winner: `kappa` is 0 and
+    /// `2 sigma^2 > 0`, so every `h` is a number in [0, 1] (not NaN) and
+    /// `h kappa` (or the cutoff's 0) is +0. The thesis text's kappa decay
+    /// (`tau2 = 0.1`) underflows to 0 within about 75 iterations of 1000,
+    /// after which a step moves no node.
+    pub(crate) fn no_step_moves(sigma: f64, kappa: f64) -> bool {
+        kappa == 0.0 && 2.0 * sigma * sigma > 0.0
     }
 
     /// Recomputes the norm cache (Euclidean steps leave it stale).

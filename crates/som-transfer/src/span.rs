@@ -4,8 +4,10 @@
 //! A step sets `w_j <- (1 - c_j) w_j + c_j x_s`, so every node stays a
 //! linear combination of the nodes at the start and the inputs. Keeping,
 //! per node, its coefficients, its dot products `w_j . x_i` with every
-//! input and its squared norm, a step costs `O(N (N + M))` instead of
-//! `O(N D)`:
+//! input and its squared norm, a step costs `O(N M)` instead of `O(N D)`
+//! (the estimate of [`Algorithm::Auto`] still counts the `O(N (N + M))`
+//! of the full coefficient rows this form once stored, so that it picks
+//! the same form as before for every map and its results do not change):
 //!
 //! - `w_j . x_i <- (1 - c) w_j . x_i + c x_s . x_i` (the input Gram matrix);
 //! - `|w_j|^2 <- (1 - c)^2 |w_j|^2 + 2 c (1 - c) w_j . x_s + c^2 |x_s|^2`.
@@ -16,7 +18,7 @@
 use crate::error::Result;
 use crate::growth::GrowthKind;
 use crate::params::{Algorithm, Distance, Schedule, TieBreak};
-use crate::som::{Plan, Som, TrainReport, dot};
+use crate::som::{NeighbourTable, Plan, Som, TrainReport, dot};
 use rand::RngExt;
 use rl_core::seed::RlRng;
 
@@ -27,11 +29,16 @@ struct State {
     base: Vec<f64>,
     /// `d[j m + i] = w_j . x_i`.
     d: Vec<f64>,
-    /// `scale[j] coef[j (n + m) + k]` is node `j`'s coefficient of vector
-    /// `k`: over the `n` start nodes, then the inputs. A step multiplies
-    /// all of a node's coefficients by `1 - c`, which the common factor
-    /// `scale[j]` does in O(1) instead of O(n + m) (rows are rescaled to
-    /// `scale = 1` before the factor could underflow).
+    /// `scale[j] diag[j]` is node `j`'s coefficient of its own start
+    /// vector. Its coefficients of the other start nodes are 0 and stay 0
+    /// (a step multiplies them by `1 - c`, and `0 (1 - c) = 0`), so they
+    /// are not stored: a step costs `O(m)` per node instead of `O(n + m)`,
+    /// with the same numbers in the entries that are kept.
+    diag: Vec<f64>,
+    /// `scale[j] coef[j m + i]` is node `j`'s coefficient of input `i`. A
+    /// step multiplies all of a node's coefficients by `1 - c`, which the
+    /// common factor `scale[j]` does in O(1) instead of O(m) (rows are
+    /// rescaled to `scale = 1` before the factor could underflow).
     coef: Vec<f64>,
     scale: Vec<f64>,
     /// Whether steps use `scale` ([`Algorithm::InputSpanScaled`]) or
@@ -43,50 +50,60 @@ struct State {
 const SMALLEST_SCALE: f64 = 1e-150;
 
 impl State {
-    fn new<I: AsRef<[f64]>>(som: &Som, inputs: &[I]) -> State {
-        let scaled = som.params().algorithm == Algorithm::InputSpanScaled;
+    /// The state at the start of a run, or after growth. `g` is the inputs'
+    /// Gram matrix. A node whose weights equal input `j`'s bit for bit (a
+    /// knowledge-base addition trains the map on its own nodes, so node `j`
+    /// is input `j` at the start) takes its dot products from row `j` of
+    /// `g`: `w_j . x_i = x_j . x_i`, the same products summed in the same
+    /// order (`x y = y x` exactly), so the same bits, without the `O(m D)`
+    /// dot products.
+    fn new<I: AsRef<[f64]>>(som: &Som, inputs: &[I], g: &[f64]) -> State {
         let (n, m) = (som.len(), inputs.len());
         let mut d = vec![0.0; n * m];
         for j in 0..n {
             let w = som.node(j);
-            for (i, x) in inputs.iter().enumerate() {
-                d[j * m + i] = dot(w, x.as_ref());
+            let row = &mut d[j * m..(j + 1) * m];
+            if j < m && same_bits(w, inputs[j].as_ref()) {
+                row.copy_from_slice(&g[j * m..(j + 1) * m]);
+            } else {
+                for (v, x) in row.iter_mut().zip(inputs) {
+                    *v = dot(w, x.as_ref());
+                }
             }
-        }
-        let mut coef = vec![0.0; n * (n + m)];
-        for j in 0..n {
-            coef[j * (n + m) + j] = 1.0;
         }
         State {
             n,
             m,
             base: som.weights().to_vec(),
             d,
-            coef,
+            diag: vec![1.0; n],
+            coef: vec![0.0; n * m],
             scale: vec![1.0; n],
-            scaled,
+            scaled: som.params().algorithm == Algorithm::InputSpanScaled,
         }
     }
 
-    /// Writes the weights the coefficients describe into `som`.
+    /// Writes the weights the coefficients describe into `som`: for each
+    /// node, its own start vector first, then the inputs in order, each
+    /// non-zero coefficient times its vector added to a zero vector (the
+    /// order of the original full-row form, whose other start-node
+    /// coefficients were zeros and skipped).
     fn materialise<I: AsRef<[f64]>>(&self, som: &mut Som, inputs: &[I]) {
         let dim = som.dim();
-        let b = self.n + self.m;
+        let m = self.m;
         let mut w = vec![0.0; dim];
         for j in 0..self.n {
             w.iter_mut().for_each(|v| *v = 0.0);
-            let row = &self.coef[j * b..(j + 1) * b];
             let scale = self.scale[j];
-            for (k, &a) in row.iter().enumerate() {
+            let own = (self.diag[j], &self.base[j * dim..(j + 1) * dim]);
+            let row = &self.coef[j * m..(j + 1) * m];
+            let terms =
+                std::iter::once(own).chain(row.iter().zip(inputs).map(|(&a, x)| (a, x.as_ref())));
+            for (a, v) in terms {
                 if a == 0.0 {
                     continue;
                 }
                 let a = scale * a;
-                let v = if k < self.n {
-                    &self.base[k * dim..(k + 1) * dim]
-                } else {
-                    inputs[k - self.n].as_ref()
-                };
                 for (o, x) in w.iter_mut().zip(v) {
                     *o += a * x;
                 }
@@ -95,6 +112,11 @@ impl State {
         }
         som.refresh_norms();
     }
+}
+
+/// Whether two vectors are equal bit for bit.
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 impl Som {
@@ -142,20 +164,23 @@ impl Som {
         let nodes_before = self.len();
         self.errors_mut().iter_mut().for_each(|e| *e = 0.0);
         self.refresh_norms();
-        let mut norms: Vec<f64> = (0..self.len())
-            .map(|j| dot(self.node(j), self.node(j)))
-            .collect();
-        let mut st = State::new(self, inputs);
+        // `|w_j|^2` as `dot(w_j, w_j)`: the cache just refreshed.
+        let mut norms: Vec<f64> = self.norms().to_vec();
+        let mut st = State::new(self, inputs, &g);
         let (iterations, per_iteration) = match (&plan, p.schedule) {
             (Plan::Fixed(order), _) => (order.len(), 1),
             (Plan::Random, Schedule::Passes) => (p.iterations, m),
             (Plan::Random, Schedule::Samples) => (p.iterations, 1),
         };
-        let (mut table, mut coefs) = (Vec::new(), Vec::new());
+        let (mut table, mut coefs) = (NeighbourTable::default(), Vec::new());
         let (mut steps, mut growth_events) = (0, 0);
         for t in 0..iterations {
             let sigma = p.sigma_decay.at(p.sigma0, t, iterations);
             let kappa = p.kappa_decay.at(p.kappa0, t, iterations);
+            // Once kappa has underflowed to 0 every coefficient is 0 and a
+            // step only draws, picks the winner and adds its error: the
+            // update below would skip every node.
+            let frozen = Som::no_step_moves(sigma, kappa);
             let e_before = self.total_error();
             for _ in 0..per_iteration {
                 let s = match plan {
@@ -163,12 +188,13 @@ impl Som {
                     Plan::Random => rng.random_range(0..m),
                 };
                 let nx = g[s * m + s];
+                let sx = nx.sqrt();
                 let score = |j: usize| {
                     let nw = norms[j];
                     if nx == 0.0 || nw <= 0.0 {
                         0.0
                     } else {
-                        (st.d[j * m + s] / (nx.sqrt() * nw.sqrt())).clamp(-1.0, 1.0)
+                        (st.d[j * m + s] / (sx * nw.sqrt())).clamp(-1.0, 1.0)
                     }
                 };
                 let mut best = (0, f64::NEG_INFINITY);
@@ -187,8 +213,11 @@ impl Som {
                 }
                 let (win, cos) = best;
                 self.errors_mut()[win] += 1.0 - cos;
+                if frozen {
+                    steps += 1;
+                    continue;
+                }
                 self.coefficients(win, sigma, kappa, &mut table, &mut coefs);
-                let b = st.n + m;
                 let gs = &g[s * m..(s + 1) * m];
                 for (j, &c) in coefs.iter().enumerate() {
                     if c == 0.0 {
@@ -197,21 +226,30 @@ impl Som {
                     let a = 1.0 - c;
                     let drow = &mut st.d[j * m..(j + 1) * m];
                     norms[j] = a * a * norms[j] + 2.0 * a * c * drow[s] + c * c * nx;
-                    for (dv, gv) in drow.iter_mut().zip(gs) {
-                        *dv = a * *dv + c * gv;
-                    }
-                    let row = &mut st.coef[j * b..(j + 1) * b];
+                    let row = &mut st.coef[j * m..(j + 1) * m];
                     let scale = st.scale[j] * a;
                     if !st.scaled {
-                        row.iter_mut().for_each(|v| *v *= a);
-                        row[st.n + s] += c;
-                    } else if scale < SMALLEST_SCALE {
-                        row.iter_mut().for_each(|v| *v *= scale);
-                        row[st.n + s] += c;
-                        st.scale[j] = 1.0;
+                        // One pass over the node's dot products and
+                        // coefficients (both indexed by input).
+                        for ((dv, gv), v) in drow.iter_mut().zip(gs).zip(row.iter_mut()) {
+                            *dv = a * *dv + c * gv;
+                            *v *= a;
+                        }
+                        st.diag[j] *= a;
+                        row[s] += c;
                     } else {
-                        row[st.n + s] += c / scale;
-                        st.scale[j] = scale;
+                        for (dv, gv) in drow.iter_mut().zip(gs) {
+                            *dv = a * *dv + c * gv;
+                        }
+                        if scale < SMALLEST_SCALE {
+                            row.iter_mut().for_each(|v| *v *= scale);
+                            st.diag[j] *= scale;
+                            row[s] += c;
+                            st.scale[j] = 1.0;
+                        } else {
+                            row[s] += c / scale;
+                            st.scale[j] = scale;
+                        }
                     }
                 }
                 steps += 1;
@@ -222,10 +260,9 @@ impl Som {
                     if crate::growth::Growth::after_iteration(&rule, self, e_before)? {
                         growth_events += 1;
                     }
-                    norms = (0..self.len())
-                        .map(|j| dot(self.node(j), self.node(j)))
-                        .collect();
-                    st = State::new(self, inputs);
+                    // The growth step refreshed the cache.
+                    norms = self.norms().to_vec();
+                    st = State::new(self, inputs, &g);
                 }
             }
         }
