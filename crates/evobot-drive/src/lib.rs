@@ -21,6 +21,7 @@
 //! `evobot-control` stays free of the simulator and of tokio; this crate
 //! composes it with both.
 
+mod backend;
 mod clock;
 pub mod error;
 pub mod hold;

@@ -21,13 +21,12 @@
 //! assert!((moved - 200.0).abs() < 30.0, "{moved}");
 //! ```
 
-use evobot_control::{Controller, Reading, WheelCommand};
-use evobot_sim::evobot::kinematics::Pose;
+use evobot_control::{Reading, WheelCommand};
 use evobot_sim::evobot::{Readings, VirtualEvoBot};
 use rand::RngExt;
 use rl_core::seed::{RlRng, Seed};
 
-use crate::clock::{self, Plant};
+use crate::backend::{Feed, World, in_process_backend};
 use crate::error::DriveError;
 
 /// A simulated packet as a controller sees it (the fields of the wire's
@@ -47,42 +46,29 @@ pub fn reading(r: &Readings) -> Reading {
 /// Simulated robots, their packet schedule and the clock.
 pub struct SimBackend {
     bots: Vec<VirtualEvoBot>,
-    latest: Vec<Option<Reading>>,
-    packets: Vec<Vec<(Reading, Pose)>>,
-    now_ms: u64,
+    feed: Feed,
     interval_ms: (u64, u64),
     noise: RlRng,
     schedule: RlRng,
     next_packet_ms: Vec<u64>,
-    next_tick_ms: u64,
-    record: bool,
 }
 
 impl SimBackend {
     /// Robots booted at time 0; `seed` drives the sensor noise and the
     /// packet times (separate streams). Packets come every 50-100 ms.
     pub fn new(bots: Vec<VirtualEvoBot>, seed: u64) -> Result<Self, DriveError> {
-        if bots.is_empty() {
-            return Err(DriveError::RobotCount {
-                controller: 0,
-                backend: 0,
-            });
-        }
         let n = bots.len();
+        let feed = Feed::new(n)?;
         let root = Seed::root(seed);
         let mut schedule = root.child("packet schedule").rng();
         let next_packet_ms = (0..n).map(|_| schedule.random_range(0..50)).collect();
         Ok(SimBackend {
             bots,
-            latest: vec![None; n],
-            packets: vec![Vec::new(); n],
-            now_ms: 0,
+            feed,
             interval_ms: (50, 100),
             noise: root.child("sensor noise").rng(),
             schedule,
             next_packet_ms,
-            next_tick_ms: 0,
-            record: false,
         })
     }
 
@@ -95,13 +81,6 @@ impl SimBackend {
         Ok(self)
     }
 
-    /// Keeps every packet with the robot's true pose at that time
-    /// ([`SimBackend::packets`]).
-    pub fn recording(mut self) -> Self {
-        self.record = true;
-        self
-    }
-
     /// The robots.
     pub fn robots(&self) -> &[VirtualEvoBot] {
         &self.bots
@@ -111,50 +90,13 @@ impl SimBackend {
     pub fn robots_mut(&mut self) -> &mut [VirtualEvoBot] {
         &mut self.bots
     }
-
-    /// The newest packet of each robot.
-    pub fn latest(&self) -> &[Option<Reading>] {
-        &self.latest
-    }
-
-    /// Every packet so far with the true pose at its time, per robot (when
-    /// [`SimBackend::recording`]).
-    pub fn packets(&self) -> &[Vec<(Reading, Pose)>] {
-        &self.packets
-    }
-
-    /// Backend time, ms.
-    pub fn now_ms(&self) -> u64 {
-        self.now_ms
-    }
-
-    /// Runs `controller` until `end_ms` of backend time, calling
-    /// `observe` after every tick.
-    pub fn run<C: Controller>(
-        &mut self,
-        controller: &mut C,
-        end_ms: u64,
-        observe: impl FnMut(&SimBackend, &C),
-    ) -> Result<(), DriveError> {
-        clock::drive(self, controller, end_ms, observe)
-    }
 }
 
-impl Plant for SimBackend {
-    fn robots(&self) -> usize {
+in_process_backend!(SimBackend);
+
+impl World for SimBackend {
+    fn robot_count(&self) -> usize {
         self.bots.len()
-    }
-
-    fn now_ms(&self) -> u64 {
-        self.now_ms
-    }
-
-    fn next_tick_ms(&self) -> u64 {
-        self.next_tick_ms
-    }
-
-    fn set_next_tick_ms(&mut self, t: u64) {
-        self.next_tick_ms = t;
     }
 
     fn next_event_ms(&self) -> u64 {
@@ -169,23 +111,16 @@ impl Plant for SimBackend {
         for b in &mut self.bots {
             b.advance_to(t, &mut self.noise);
         }
-        self.now_ms = t;
+        self.feed.now_ms = t;
         for i in 0..self.bots.len() {
             if self.next_packet_ms[i] == t {
                 let r = reading(&self.bots[i].sample(&mut self.noise));
-                self.latest[i] = Some(r);
-                if self.record {
-                    self.packets[i].push((r, self.bots[i].pose()));
-                }
+                self.feed.deliver(i, r, self.bots[i].pose());
                 let (lo, hi) = self.interval_ms;
                 self.next_packet_ms[i] = t + self.schedule.random_range(lo..=hi);
             }
         }
         Ok(())
-    }
-
-    fn latest(&self) -> &[Option<Reading>] {
-        &self.latest
     }
 
     fn command(&mut self, robot: usize, c: WheelCommand) -> Result<(), DriveError> {

@@ -37,11 +37,10 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use evobot_control::{Controller, Reading, WheelCommand};
-use evobot_sim::evobot::kinematics::Pose;
+use evobot_control::WheelCommand;
 use evobot_sim::swarm::Swarm;
 
-use crate::clock::{self, Plant};
+use crate::backend::{Feed, World, in_process_backend};
 use crate::error::DriveError;
 use crate::sim::reading;
 
@@ -53,12 +52,8 @@ pub const MAX_STEP_MS: u64 = 50;
 pub struct SwarmBackend {
     swarm: Swarm,
     step_ms: u64,
-    latest: Vec<Option<Reading>>,
-    packets: Vec<Vec<(Reading, Pose)>>,
+    feed: Feed,
     stop_at_ms: Vec<Option<u64>>,
-    now_ms: u64,
-    next_tick_ms: u64,
-    record: bool,
 }
 
 impl SwarmBackend {
@@ -67,111 +62,54 @@ impl SwarmBackend {
     /// 10 ms of the swarm's draws). The backend's clock starts at 0; the
     /// swarm should be fresh (its own time at 0).
     pub fn new(swarm: Swarm, step_ms: u64) -> Result<Self, DriveError> {
-        if swarm.is_empty() {
-            return Err(DriveError::RobotCount {
-                controller: 0,
-                backend: 0,
-            });
-        }
+        let n = swarm.len();
+        let feed = Feed::new(n)?;
         if step_ms == 0 || step_ms > MAX_STEP_MS {
             return Err(DriveError::Timing("a swarm step must be 1-50 ms"));
         }
-        let n = swarm.len();
         Ok(SwarmBackend {
             swarm,
             step_ms,
-            latest: vec![None; n],
-            packets: vec![Vec::new(); n],
+            feed,
             stop_at_ms: vec![None; n],
-            now_ms: 0,
-            next_tick_ms: 0,
-            record: false,
         })
-    }
-
-    /// Keeps every packet with the robot's true pose at that time
-    /// ([`SwarmBackend::packets`]).
-    pub fn recording(mut self) -> Self {
-        self.record = true;
-        self
     }
 
     /// The swarm (true poses, blocked flags, IR readings).
     pub fn swarm(&self) -> &Swarm {
         &self.swarm
     }
-
-    /// The newest packet of each robot.
-    pub fn latest(&self) -> &[Option<Reading>] {
-        &self.latest
-    }
-
-    /// Every packet so far with the true pose at its time, per robot (when
-    /// [`SwarmBackend::recording`]).
-    pub fn packets(&self) -> &[Vec<(Reading, Pose)>] {
-        &self.packets
-    }
-
-    /// Backend time, ms.
-    pub fn now_ms(&self) -> u64 {
-        self.now_ms
-    }
-
-    /// Runs `controller` until `end_ms` of backend time, calling
-    /// `observe` after every tick. It can be called again to go on with
-    /// another controller (the robots keep their state).
-    pub fn run<C: Controller>(
-        &mut self,
-        controller: &mut C,
-        end_ms: u64,
-        observe: impl FnMut(&SwarmBackend, &C),
-    ) -> Result<(), DriveError> {
-        clock::drive(self, controller, end_ms, observe)
-    }
 }
 
-impl Plant for SwarmBackend {
-    fn robots(&self) -> usize {
+in_process_backend!(SwarmBackend);
+
+impl World for SwarmBackend {
+    fn robot_count(&self) -> usize {
         self.swarm.len()
     }
 
-    fn now_ms(&self) -> u64 {
-        self.now_ms
-    }
-
-    fn next_tick_ms(&self) -> u64 {
-        self.next_tick_ms
-    }
-
-    fn set_next_tick_ms(&mut self, t: u64) {
-        self.next_tick_ms = t;
-    }
-
     fn next_event_ms(&self) -> u64 {
-        let step = self.now_ms + self.step_ms;
+        let now = self.feed.now_ms;
         self.stop_at_ms
             .iter()
             .flatten()
             .copied()
-            .fold(step, u64::min)
-            .max(self.now_ms + 1)
+            .fold(now + self.step_ms, u64::min)
+            .max(now + 1)
     }
 
     fn advance_to(&mut self, t: u64) -> Result<(), DriveError> {
-        if t <= self.now_ms {
+        if t <= self.feed.now_ms {
             return Ok(());
         }
         // At most `step_ms` (and so at most MAX_STEP_MS) per step: the
         // loop never asks for more than the next event.
-        let dt_s = (t - self.now_ms) as f64 / 1000.0;
+        let dt_s = (t - self.feed.now_ms) as f64 / 1000.0;
         self.swarm.step(dt_s)?;
-        self.now_ms = t;
+        self.feed.now_ms = t;
         for p in self.swarm.packets() {
-            let r = reading(&p.readings);
-            self.latest[p.robot] = Some(r);
-            if self.record {
-                self.packets[p.robot].push((r, self.swarm.poses()[p.robot]));
-            }
+            self.feed
+                .deliver(p.robot, reading(&p.readings), self.swarm.poses()[p.robot]);
         }
         for (i, s) in self.stop_at_ms.iter_mut().enumerate() {
             if s.is_some_and(|d| t >= d) {
@@ -182,15 +120,11 @@ impl Plant for SwarmBackend {
         Ok(())
     }
 
-    fn latest(&self) -> &[Option<Reading>] {
-        &self.latest
-    }
-
     fn command(&mut self, robot: usize, c: WheelCommand) -> Result<(), DriveError> {
         self.swarm
             .set_wheel_speeds(robot, c.left_mm_s, c.right_mm_s)?;
         if c.stop_after_ms > 0 {
-            self.stop_at_ms[robot] = Some(self.now_ms + u64::from(c.stop_after_ms));
+            self.stop_at_ms[robot] = Some(self.feed.now_ms + u64::from(c.stop_after_ms));
         }
         Ok(())
     }

@@ -1007,43 +1007,6 @@ mod tests {
     }
 
     #[test]
-    fn the_published_layout_has_its_walls_and_the_seven_kinds_of_place() {
-        let w = author();
-        let l = w.layout();
-        // The L: x = 13 for y = 1..15 and y = 15 for x = 5..13.
-        assert!(!l.is_free(Vec2::new(13.0, 8.0)) && !l.is_free(Vec2::new(7.0, 15.2)));
-        assert!(l.is_free(Vec2::new(13.0, 16.0)) && l.is_free(Vec2::new(4.0, 15.0)));
-        // MATLAB rounds half away from zero: 12.5 is cell 13.
-        assert!(!l.is_free(Vec2::new(12.5, 3.0)) && l.is_free(Vec2::new(12.49, 3.0)));
-        assert!(!l.is_free(Vec2::new(29.6, 5.0)) && !l.is_free(Vec2::new(0.9, 5.0)));
-        let mut rng = Seed::root(0).rng();
-        let mut kinds = BTreeSet::new();
-        for i in 0..300 {
-            for j in 0..300 {
-                let p = Vec2::new(1.0 + f64::from(i) * 0.097, 1.0 + f64::from(j) * 0.097);
-                if l.is_free(p) {
-                    for h in 0..8 {
-                        let f = w.sense(p, f64::from(h) * 0.785, false, &mut rng);
-                        kinds.insert(f.map(|v| v as u8));
-                    }
-                }
-            }
-        }
-        let expected: BTreeSet<[u8; 4]> = [
-            [0, 0, 0, 0],
-            [1, 0, 0, 0],
-            [0, 1, 0, 0],
-            [0, 0, 1, 0],
-            [1, 0, 1, 0],
-            [0, 0, 0, 1],
-            [1, 0, 0, 1],
-        ]
-        .into_iter()
-        .collect();
-        assert_eq!(kinds, expected);
-    }
-
-    #[test]
     fn published_moves_are_1_6_per_axis_blocked_moves_stay_and_walls_can_be_jumped() {
         let mut w = with_params(|p| p.motion = Motion::Published { success: 1.0 });
         let mut rng = Seed::root(1).rng();

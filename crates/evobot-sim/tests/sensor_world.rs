@@ -1,31 +1,33 @@
 //! The ch. 3 world: layout, sensing, motion.
 
 use evobot_sim::geometry::Vec2;
-use evobot_sim::sensor_world::{SensorFeatures, SensorWorld, fe};
+use evobot_sim::sensor_world::{SensorFeatures, SensorWorld, SensorWorldConfig, fe};
 use rl_core::prelude::*;
 use std::collections::BTreeSet;
 
-#[test]
-fn the_layout_has_the_seven_kinds_of_place_of_fig_3_3() {
-    let world = SensorWorld::thesis();
+/// The kinds of place (feature vectors with the noise off) `world` senses
+/// at the free ones of `points`, facing 8 headings `heading_step` rad apart.
+fn kinds_seen(
+    world: &SensorWorld,
+    points: impl IntoIterator<Item = Vec2>,
+    heading_step: f64,
+) -> BTreeSet<[u8; 4]> {
     let mut rng = Seed::root(0).rng();
     let mut kinds = BTreeSet::new();
-    let mut y = 0.05;
-    while y < 30.0 {
-        let mut x = 0.05;
-        while x < 30.0 {
-            let p = Vec2::new(x, y);
-            if world.layout().is_free(p) {
-                for h in 0..8 {
-                    let f = world.sense(p, h as f64 * std::f64::consts::FRAC_PI_4, false, &mut rng);
-                    kinds.insert(f.map(|v| v as u8));
-                }
+    for p in points {
+        if world.layout().is_free(p) {
+            for h in 0..8 {
+                let f = world.sense(p, f64::from(h) * heading_step, false, &mut rng);
+                kinds.insert(f.map(|v| v as u8));
             }
-            x += 0.25;
         }
-        y += 0.25;
     }
-    let expected: BTreeSet<[u8; 4]> = [
+    kinds
+}
+
+/// The seven kinds of place of Fig. 3.3 (light, rough, obstacle, target).
+fn fig_3_3_kinds() -> BTreeSet<[u8; 4]> {
+    [
         [0, 0, 0, 0],
         [1, 0, 0, 0],
         [0, 1, 0, 0],
@@ -35,8 +37,33 @@ fn the_layout_has_the_seven_kinds_of_place_of_fig_3_3() {
         [1, 0, 0, 1],
     ]
     .into_iter()
-    .collect();
-    assert_eq!(kinds, expected);
+    .collect()
+}
+
+#[test]
+fn the_layout_has_the_seven_kinds_of_place_of_fig_3_3() {
+    // Every 0.25 units from 0.05 on both axes, rows of constant y.
+    let steps = |from: f64| std::iter::successors(Some(from), |v| Some(v + 0.25));
+    let along = move || steps(0.05).take_while(|&v| v < 30.0);
+    let points = along().flat_map(|y| along().map(move |x| Vec2::new(x, y)));
+    let kinds = kinds_seen(&SensorWorld::thesis(), points, std::f64::consts::FRAC_PI_4);
+    assert_eq!(kinds, fig_3_3_kinds());
+}
+
+#[test]
+fn the_published_layout_has_its_walls_and_the_seven_kinds_of_place() {
+    let w = SensorWorldConfig::author().build().unwrap().0;
+    let l = w.layout();
+    // The L: x = 13 for y = 1..15 and y = 15 for x = 5..13.
+    assert!(!l.is_free(Vec2::new(13.0, 8.0)) && !l.is_free(Vec2::new(7.0, 15.2)));
+    assert!(l.is_free(Vec2::new(13.0, 16.0)) && l.is_free(Vec2::new(4.0, 15.0)));
+    // MATLAB rounds half away from zero: 12.5 is cell 13.
+    assert!(!l.is_free(Vec2::new(12.5, 3.0)) && l.is_free(Vec2::new(12.49, 3.0)));
+    assert!(!l.is_free(Vec2::new(29.6, 5.0)) && !l.is_free(Vec2::new(0.9, 5.0)));
+    // Every 0.097 units from 1 on both axes, columns of constant x.
+    let at = |i: i32| 1.0 + f64::from(i) * 0.097;
+    let points = (0..300).flat_map(|i| (0..300).map(move |j| Vec2::new(at(i), at(j))));
+    assert_eq!(kinds_seen(&w, points, 0.785), fig_3_3_kinds());
 }
 
 #[test]

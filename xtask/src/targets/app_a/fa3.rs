@@ -1,19 +1,19 @@
 //! FA.3: the driven path of the robot tracking the 1 m circle from the
-//! posture (0, 0, 0) (thesis Fig. A.3; the runs are [`super::circle`]'s).
+//! posture (0, 0, 0) (thesis Fig. A.3; the runs are [`super::circle`]'s,
+//! the experiment [`super::circle_target`]'s).
 
 use std::path::Path;
 
 use agents::stats::mean;
-use rl_core::seed::Seed;
 
-use super::circle::{self, Cell, Output, runs};
-use super::shared::RunError;
+use super::circle::Output;
+use super::circle_target::{CircleFigure, Findings, Runs};
 use crate::Error;
 use crate::reproduce::figure::{Colour, Legend, LinePlot, Series, write_figure};
 use crate::reproduce::format::sig;
 use crate::reproduce::table::Table;
-use crate::reproduce::{Claim, FigureRef, MdTable, Mode, ReportSection};
-use crate::targets::common::{Done, Experiment, write_series};
+use crate::reproduce::{Claim, FigureRef, MdTable};
+use crate::targets::common::write_series;
 
 /// Bound on the RMS true tracking error after the approach, m.
 pub const RMS_BOUND_M: f64 = 0.03;
@@ -24,36 +24,20 @@ pub const MAX_BOUND_M: f64 = 0.06;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CirclePath;
 
-impl Experiment for CirclePath {
-    type Cell = Cell;
-    type Output = Output;
-    type RunError = RunError;
+impl CircleFigure for CirclePath {
+    const ID: &'static str = "FA.3";
+    const TITLE: &'static str =
+        "real-time control (Fig. A.3): the path of the robot tracking a 1 m circle from (0, 0, 0)";
+    const THESIS_RUNS: &'static str = "one experiment, 250 s in Fig. A.4";
 
-    fn id(&self) -> &'static str {
-        "FA.3"
-    }
-
-    fn title(&self) -> &'static str {
-        "real-time control (Fig. A.3): the path of the robot tracking a 1 m circle from (0, 0, 0)"
-    }
-
-    fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
-        circle::grid(mode)
-    }
-
-    fn run(&self, cell: &Cell, seed: Seed) -> Result<Output, RunError> {
-        circle::run(&cell.config, seed)
-    }
-
-    fn section(&self, mode: Mode, done: &[Done<Self>], dir: &Path) -> Result<ReportSection, Error> {
-        let settle = done.first().map_or(40.0, |(c, _)| c.config.settle_s);
-        let outs: Vec<&Output> = done.iter().map(|(_, o)| o).collect();
+    fn findings(&self, runs: &Runs<'_>, dir: &Path) -> Result<Findings, Error> {
+        let settle = runs.settle_s;
+        let outs = &runs.outs;
         let track: Vec<(f64, f64)> = outs.iter().map(|o| o.tracking_after(settle)).collect();
         let ekf_max: Vec<f64> = outs
             .iter()
             .map(|o| o.ekf_errors().into_iter().fold(0.0, f64::max))
             .collect();
-        let within: Vec<Option<f64>> = outs.iter().map(|o| o.settled_within(0.05)).collect();
         let rms_mean = mean(track.iter().map(|t| t.0));
         let worst = track.iter().map(|t| t.1).fold(0.0, f64::max);
         let blocked: u32 = outs.iter().map(|o| o.blocked_ticks).sum();
@@ -66,11 +50,7 @@ impl Experiment for CirclePath {
             "from (0, 0) the robot joins the 1 m reference circle and stays on it (no numbers given)".into(),
             format!(
                 "within 5 cm of the reference from {} s on (per run)",
-                within
-                    .iter()
-                    .map(|w| w.map_or("never".into(), |t| sig(t, 3)))
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                runs.settled_within(0.05)
             ),
         ]);
         comparison.push(vec![
@@ -109,27 +89,13 @@ impl Experiment for CirclePath {
                     .join(", ")
             ),
         )];
-        Ok(ReportSection {
-            id: Experiment::id(self).into(),
-            title: Experiment::title(self).into(),
-            computed: circle_computed(),
-            runs: format!(
-                "{} runs of {} s (thesis: one experiment, 250 s in Fig. A.4)",
-                runs(mode),
-                done.first().map_or(0.0, |(c, _)| c.config.seconds)
-            ),
+        Ok(Findings {
             comparison,
-            tables: vec![],
             claims,
-            figures: vec![path_figure(&outs, dir)?],
-            files: path_series(Experiment::id(self), &outs, dir)?,
+            figure: path_figure(outs, dir)?,
+            files: path_series(Self::ID, outs, dir)?,
         })
     }
-}
-
-/// What FA.3 and FA.4 compute.
-pub fn circle_computed() -> String {
-    "One simulated EvoBot (`evobot_sim::evobot`, 3 m arena, packets every 50-100 ms) through `evobot_drive::SimBackend`, driven by `evobot_control::controller::TrackingController`: the EKF (author's server constants) on the robot's packets, and the Kanayama controller of eq. A.3 (kx = 4, ky = 9, ktheta = 3 from the author's `trajectory_controller.m`, l = 0.098 m, treads saturated at 0.15 m/s turn first) every 50 ms on the robot's own clock. The reference is the circle of radius 1 m around the origin at 0.1 rad/s starting at (1, 0) (`reference_trajectory.m`), sampled every 0.1 s with numerical reference velocities; the robot starts at (0, 0, 0) at the circle's centre, so the initial errors are x 1 m and heading pi/2. The robot stands until its filter has two packets (`evobot_drive::hold`). Errors are the reference posture minus the true posture (world frame, heading wrapped), sampled every 0.5 s.".into()
 }
 
 fn path_figure(outs: &[&Output], dir: &Path) -> Result<FigureRef, Error> {

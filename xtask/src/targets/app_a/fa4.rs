@@ -1,21 +1,19 @@
 //! FA.4: the x, y and heading errors over time of the robot tracking the
 //! 1 m circle (thesis Fig. A.4; the runs are [`super::circle`]'s, the same
-//! configurations as FA.3's).
+//! configurations as FA.3's, the experiment [`super::circle_target`]'s).
 
 use std::path::Path;
 
 use agents::stats::mean_curve;
-use rl_core::seed::Seed;
 
-use super::circle::{self, Cell, Output, runs};
-use super::fa3::circle_computed;
-use super::shared::RunError;
+use super::circle::Output;
+use super::circle_target::{CircleFigure, Findings, Runs};
 use crate::Error;
 use crate::reproduce::figure::{Colour, Legend, LinePlot, Series, write_figure};
 use crate::reproduce::format::sig;
 use crate::reproduce::table::Table;
-use crate::reproduce::{Claim, FigureRef, MdTable, Mode, ReportSection};
-use crate::targets::common::{Done, Experiment, write_series};
+use crate::reproduce::{Claim, FigureRef, MdTable};
+use crate::targets::common::write_series;
 
 /// Bound on `|x_r - x_c|` and `|y_r - y_c|` after the approach, m.
 pub const POSITION_BOUND_M: f64 = 0.05;
@@ -26,34 +24,18 @@ pub const HEADING_BOUND_RAD: f64 = 0.1;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CircleErrors;
 
-impl Experiment for CircleErrors {
-    type Cell = Cell;
-    type Output = Output;
-    type RunError = RunError;
+impl CircleFigure for CircleErrors {
+    const ID: &'static str = "FA.4";
+    const TITLE: &'static str =
+        "real-time control (Fig. A.4): x, y and heading errors over time on the 1 m circle";
+    const THESIS_RUNS: &'static str = "one experiment over 250 s";
 
-    fn id(&self) -> &'static str {
-        "FA.4"
-    }
-
-    fn title(&self) -> &'static str {
-        "real-time control (Fig. A.4): x, y and heading errors over time on the 1 m circle"
-    }
-
-    fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
-        circle::grid(mode)
-    }
-
-    fn run(&self, cell: &Cell, seed: Seed) -> Result<Output, RunError> {
-        circle::run(&cell.config, seed)
-    }
-
-    fn section(&self, mode: Mode, done: &[Done<Self>], dir: &Path) -> Result<ReportSection, Error> {
-        let settle = done.first().map_or(40.0, |(c, _)| c.config.settle_s);
-        let outs: Vec<&Output> = done.iter().map(|(_, o)| o).collect();
+    fn findings(&self, runs: &Runs<'_>, dir: &Path) -> Result<Findings, Error> {
+        let settle = runs.settle_s;
+        let outs = &runs.outs;
         let worst: Vec<(f64, f64, f64)> =
             outs.iter().map(|o| o.worst_errors_after(settle)).collect();
         let first = outs.first().and_then(|o| o.errors().first().copied());
-        let within: Vec<Option<f64>> = outs.iter().map(|o| o.settled_within(0.05)).collect();
         let fmt3 = |v: &[(f64, f64, f64)], k: usize| {
             v.iter()
                 .map(|e| sig([e.0, e.1, e.2][k], 3))
@@ -67,20 +49,14 @@ impl Experiment for CircleErrors {
         comparison.push(vec![
             "errors at t = 0 (x, y, heading)".into(),
             "read off the figure: x about 1, heading about 1.5 (the axis spans -1 to 2)".into(),
-            first.map_or("none".into(), |e| {
-                format!("{} m, {} m, {} rad", sig(e.0, 3), sig(e.1, 3), sig(e.2, 3))
-            }),
+            first.map_or("none".into(), posture_errors),
         ]);
         comparison.push(vec![
             "convergence".into(),
             "all three decay to about 0 early and stay there until 250 s".into(),
             format!(
                 "distance below 5 cm from {} s on (per run)",
-                within
-                    .iter()
-                    .map(|w| w.map_or("never".into(), |t| sig(t, 3)))
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                runs.settled_within(0.05)
             ),
         ]);
         comparison.push(vec![
@@ -120,27 +96,21 @@ impl Experiment for CircleErrors {
                 "Fig. A.4: the run starts with an x error of about 1 and a heading error of about 1.5",
                 "run 0's first sample has x error 1 +- 0.05 m, y error 0 +- 0.05 m and heading error pi/2 +- 0.1 rad",
                 start_ok,
-                first.map_or("no sample".into(), |e| {
-                    format!("{} m, {} m, {} rad", sig(e.0, 3), sig(e.1, 3), sig(e.2, 3))
-                }),
+                first.map_or("no sample".into(), posture_errors),
             ),
         ];
-        Ok(ReportSection {
-            id: Experiment::id(self).into(),
-            title: Experiment::title(self).into(),
-            computed: circle_computed(),
-            runs: format!(
-                "{} runs of {} s (thesis: one experiment over 250 s)",
-                runs(mode),
-                done.first().map_or(0.0, |(c, _)| c.config.seconds)
-            ),
+        Ok(Findings {
             comparison,
-            tables: vec![],
             claims,
-            figures: vec![errors_figure(&outs, dir)?],
-            files: error_series(Experiment::id(self), &outs, dir)?,
+            figure: errors_figure(outs, dir)?,
+            files: error_series(Self::ID, outs, dir)?,
         })
     }
+}
+
+/// `x m, y m, heading rad` of one sample's errors.
+fn posture_errors(e: (f64, f64, f64)) -> String {
+    format!("{} m, {} m, {} rad", sig(e.0, 3), sig(e.1, 3), sig(e.2, 3))
 }
 
 fn errors_figure(outs: &[&Output], dir: &Path) -> Result<FigureRef, Error> {

@@ -7,7 +7,8 @@
 //!   with and without slip (Fig. A.2);
 //! - [`fa3`], [`fa4`]: tracking the 1 m circle from (0, 0, 0): the driven
 //!   path (Fig. A.3) and the x, y and heading errors (Fig. A.4), both from
-//!   the runs of [`circle`];
+//!   the runs of [`circle`], one experiment ([`circle_target`]) read two
+//!   ways;
 //! - [`fa5`]: heading consensus of 6 robots in one arena (Fig. A.5);
 //! - [`fa6`]: random-walk mapping by 2 robots in one arena, A* and path
 //!   following (Fig. A.6);
@@ -18,6 +19,7 @@
 //! map figure.
 
 pub mod circle;
+pub mod circle_target;
 pub mod fa2;
 pub mod fa3;
 pub mod fa4;
