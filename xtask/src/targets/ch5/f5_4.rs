@@ -201,9 +201,11 @@ impl Experiment for SomMaps {
         Some(self.0)
     }
 
-    /// 1: the task cosines and the centred ablation were added.
+    /// 1: the task cosines and the centred ablation were added; 2: the
+    /// one-change ablations of the map build (sigma0, tau2), so that cells
+    /// cached by version 1 are recomputed rather than read without them.
     fn output_version(&self) -> u32 {
-        1
+        2
     }
 
     fn grid(&self, mode: Mode) -> Vec<(String, Cell)> {
@@ -462,10 +464,10 @@ impl Experiment for SomMaps {
 /// one-change ablations are.
 fn why_one_task(done: &[Done<SomMaps>]) -> Vec<MdTable> {
     let mut cosines = MdTable::new(
-        "Why the maps colour every node by one task: the cosine similarity (eq. 5.1) of each pair of the five learned \
-         value functions, mean over the runs (range), raw / centred (the five minus their mean vector). Raw cosines near 1 \
-         mean the five point the same way, so every node is nearly as similar to each, and the winner is decided by \
-         small differences.",
+        "The five learned value functions against each other: the cosine similarity (eq. 5.1) of each pair, mean over \
+         the runs (range), raw / centred (the five minus their mean vector). Raw cosines well below 1 mean the tasks \
+         are distinguishable, so a map whose nodes all sit on one task (next table) does so because of how it was \
+         trained, not because the tasks look alike.",
         &["representation", "task", "1", "2", "3", "4", "5"],
     );
     let mut ablation = MdTable::new(
