@@ -17,53 +17,24 @@
 //! ```
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use evobot_sim::evobot::arena::{Arena, Obstacle};
-use evobot_sim::geometry::Circle;
+use evobot_sim::swarm::scenario::{self, IrReflex};
 use evobot_sim::swarm::{Fidelity, IrSampling, Swarm, SwarmParams};
-use rl_core::seed::Seed;
 use std::hint::black_box;
 use std::time::Duration;
 
-/// Arena side (mm) for `n` robots: 6 m for 1000, the same density for the
-/// others, at least the thesis's 1.8 m.
-fn side_mm(n: usize) -> f64 {
-    (6000.0 * (n as f64 / 1000.0).sqrt()).max(1800.0)
-}
-
 fn swarm(n: usize, sampling: IrSampling, fidelity: Fidelity) -> Swarm {
-    let side = side_mm(n);
     let params = SwarmParams {
         ir_sampling: sampling,
         fidelity,
         ..SwarmParams::default()
     };
-    // One post in the middle: obstacles are on too.
-    let arena = Arena::new(side, side)
-        .and_then(|a| a.with_obstacle(Obstacle::Disc(Circle::new(side / 2.0, side / 2.0, 100.0))))
-        .expect("arena");
-    let mut s = Swarm::new(params, arena, Seed::root(12)).expect("swarm");
-    s.scatter(n, &mut Seed::root(12).child("place").rng())
-        .expect("placement");
-    s
+    scenario::open_arena_swarm(params, n, 12).expect("swarm")
 }
 
 /// The controller: spin away from anything the IR sees within 300 mm,
-/// otherwise drive on a gentle curve.
+/// otherwise drive on a gentle curve ([`IrReflex`]'s defaults).
 fn control(s: &mut Swarm) {
-    for i in 0..s.len() {
-        let [l, c, r] = s.ir_mm(i).expect("robot");
-        let near = |v: i32| v > 0 && v <= 300;
-        let (a, b) = if near(l) || near(c) {
-            (60, -60)
-        } else if near(r) {
-            (-60, 60)
-        } else if i % 2 == 0 {
-            (100, 90)
-        } else {
-            (90, 100)
-        };
-        s.set_wheel_speeds(i, a, b).expect("robot");
-    }
+    IrReflex::default().command(s).expect("robot");
 }
 
 fn bench(c: &mut Criterion) {

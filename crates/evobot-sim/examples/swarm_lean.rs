@@ -16,31 +16,11 @@
 //! the flags also make this the workload profiled for
 //! docs/performance.md (callgrind counts instructions per robot-step).
 
-use evobot_sim::evobot::arena::{Arena, Obstacle};
-use evobot_sim::geometry::{Circle, Vec2};
+use evobot_sim::geometry::Vec2;
+use evobot_sim::swarm::scenario::{self, IrReflex};
 use evobot_sim::swarm::{Fidelity, IrSampling, Swarm, SwarmParams};
-use rl_core::seed::Seed;
 use std::process::ExitCode;
 use std::time::Instant;
-
-/// The benchmark's controller (`benches/swarm.rs`).
-fn control(s: &mut Swarm) -> Result<(), Box<dyn std::error::Error>> {
-    for i in 0..s.len() {
-        let [l, c, r] = s.ir_mm(i)?;
-        let near = |v: i32| v > 0 && v <= 300;
-        let (a, b) = if near(l) || near(c) {
-            (60, -60)
-        } else if near(r) {
-            (-60, 60)
-        } else if i % 2 == 0 {
-            (100, 90)
-        } else {
-            (90, 100)
-        };
-        s.set_wheel_speeds(i, a, b)?;
-    }
-    Ok(())
-}
 
 /// The first overlap or body outside the free space, if any (a grid
 /// would be faster; this runs once).
@@ -83,24 +63,19 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             other => return Err(format!("unknown argument {other}").into()),
         }
     }
-    let side = (6000.0 * (robots as f64 / 1000.0).sqrt()).max(1800.0);
     let params = SwarmParams {
         fidelity,
         ir_sampling: sampling,
         ..SwarmParams::default()
     };
-    let arena = Arena::new(side, side)?.with_obstacle(Obstacle::Disc(Circle::new(
-        side / 2.0,
-        side / 2.0,
-        100.0,
-    )))?;
-    let mut s = Swarm::new(params, arena, Seed::root(12))?;
-    s.scatter(robots, &mut Seed::root(12).child("place").rng())?;
+    // The benchmark's swarm and controller (`benches/swarm.rs`).
+    let mut s = scenario::open_arena_swarm(params, robots, 12)?;
+    let reflex = IrReflex::default();
     let dt = 0.05;
     let start = Instant::now();
     let mut packets = 0usize;
     for _ in 0..steps {
-        control(&mut s)?;
+        reflex.command(&mut s)?;
         s.step(dt)?;
         packets += s.packets().len();
     }

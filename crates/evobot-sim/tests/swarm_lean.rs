@@ -4,77 +4,22 @@
 //! of the firmware model (encoders, slip cue, IR, obstacle stop, packets)
 //! and how close its motion is to the firmware model's.
 
-use evobot_sim::evobot::arena::{Arena, Obstacle};
+mod common;
+
+use common::{assert_no_overlap, command, crowd};
+use evobot_sim::evobot::arena::Arena;
 use evobot_sim::evobot::kinematics::Pose;
-use evobot_sim::geometry::{Circle, Rect, Vec2};
+use evobot_sim::geometry::Vec2;
 use evobot_sim::swarm::{
     Fidelity, IrSampling, LeanParams, Swarm, SwarmError, SwarmParams, SwarmReading,
 };
 use proptest::prelude::*;
-use rand::RngExt;
 use rl_core::ParamError;
 use rl_core::seed::Seed;
 
 fn lean(mut p: SwarmParams) -> SwarmParams {
     p.fidelity = Fidelity::lean();
     p
-}
-
-/// A crowded arena with a box and a disc, `n` robots scattered.
-fn crowd(params: SwarmParams, n: usize, side: f64, seed: u64) -> Swarm {
-    let arena = Arena::new(side, side)
-        .unwrap()
-        .with_obstacle(Obstacle::Box(Rect::new(
-            side * 0.3,
-            side * 0.3,
-            side * 0.4,
-            side * 0.6,
-        )))
-        .unwrap()
-        .with_obstacle(Obstacle::Disc(Circle::new(side * 0.7, side * 0.7, 80.0)))
-        .unwrap();
-    let mut s = Swarm::new(params, arena, Seed::root(seed)).unwrap();
-    let _ = s.scatter(n, &mut Seed::root(seed).child("place").rng());
-    s
-}
-
-fn command(s: &mut Swarm, rng: &mut impl rand::Rng, step: usize) {
-    for i in 0..s.len() {
-        if (step + i) % 7 == 0 {
-            let l = rng.random_range(-200..=200);
-            let r = rng.random_range(-200..=200);
-            s.set_wheel_speeds(i, l, r).unwrap();
-        }
-    }
-}
-
-fn assert_no_overlap(s: &Swarm) -> Result<(), TestCaseError> {
-    let r = s.params().robot.body_radius_mm;
-    let poses = s.poses();
-    for (i, a) in poses.iter().enumerate() {
-        prop_assert!(a.is_finite());
-        prop_assert!(
-            s.arena().body_is_free(Vec2::new(a.x, a.y), r),
-            "robot {} left the free space: {:?}",
-            i,
-            a
-        );
-        // Touching is allowed: the simulator's test is `dx^2 + dy^2 >=
-        // (2r)^2` (`hypot` may round a touching pair's distance a hair
-        // below 2r).
-        for (j, b) in poses.iter().enumerate().skip(i + 1) {
-            let (dx, dy) = (a.x - b.x, a.y - b.y);
-            let d2 = dx * dx + dy * dy;
-            prop_assert!(
-                d2 >= 4.0 * r * r,
-                "robots {} and {} overlap: {} mm",
-                i,
-                j,
-                d2.sqrt()
-            );
-        }
-    }
-    Ok(())
 }
 
 proptest! {
@@ -146,38 +91,9 @@ proptest! {
     }
 }
 
-/// Runs a Lean swarm for `steps` on a pool of `threads`; every pose's bits,
-/// every packet, every IR reading.
+/// [`common::trace`] of a Lean swarm.
 fn trace(threads: usize, seed: u64, n: usize, steps: usize) -> (Vec<[u64; 3]>, String) {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
-        let params = lean(SwarmParams {
-            ir_sampling: IrSampling::EveryStep,
-            ..SwarmParams::default()
-        });
-        let mut s = crowd(params, n, 6000.0, seed);
-        let mut rng = Seed::root(seed).child("commands").rng();
-        let mut poses = Vec::new();
-        let mut rest = String::new();
-        for k in 0..steps {
-            command(&mut s, &mut rng, k);
-            s.step(0.05).unwrap();
-            poses.extend(
-                s.poses()
-                    .iter()
-                    .map(|p| [p.x.to_bits(), p.y.to_bits(), p.theta.to_bits()]),
-            );
-            // The debug form prints every f64 exactly.
-            rest.push_str(&format!("{:?}", s.packets()));
-            for i in 0..s.len() {
-                rest.push_str(&format!("{:?}", s.ir_mm(i).unwrap()));
-            }
-        }
-        (poses, rest)
-    })
+    common::trace(lean(SwarmParams::default()), threads, seed, n, steps)
 }
 
 #[test]
@@ -438,90 +354,6 @@ fn bad_lean_parameters_get_typed_errors() {
     assert_eq!(back, p);
 }
 
-// ---- golden traces (same style as tests/swarm_golden.rs) ----
-
-fn fnv(h: &mut u64, s: &str) {
-    for b in s.bytes() {
-        *h ^= u64::from(b);
-        *h = h.wrapping_mul(0x100_0000_01b3);
-    }
-}
-
-fn digest(s: &Swarm, h: &mut u64) {
-    fnv(h, &format!("{:?}", s.poses()));
-    fnv(h, &format!("{:?}", s.packets()));
-    for i in 0..s.len() {
-        let e = s.encoder_counts(i).unwrap();
-        let ir = s.ir_mm(i).unwrap();
-        fnv(h, &format!("{e:?}{ir:?}{}", s.is_blocked(i).unwrap()));
-    }
-}
-
-/// The benchmark's swarm and controller, Lean.
-fn bench_like(n: usize, sampling: IrSampling, steps: usize) -> u64 {
-    let side = (6000.0 * (n as f64 / 1000.0).sqrt()).max(1800.0);
-    let params = lean(SwarmParams {
-        ir_sampling: sampling,
-        ..SwarmParams::default()
-    });
-    let arena = Arena::new(side, side)
-        .unwrap()
-        .with_obstacle(Obstacle::Disc(Circle::new(side / 2.0, side / 2.0, 100.0)))
-        .unwrap();
-    let mut s = Swarm::new(params, arena, Seed::root(12)).unwrap();
-    s.scatter(n, &mut Seed::root(12).child("place").rng())
-        .unwrap();
-    let mut h = 0xcbf2_9ce4_8422_2325;
-    for _ in 0..steps {
-        for i in 0..s.len() {
-            let [l, c, r] = s.ir_mm(i).unwrap();
-            let near = |v: i32| v > 0 && v <= 300;
-            let (a, b) = if near(l) || near(c) {
-                (60, -60)
-            } else if near(r) {
-                (-60, 60)
-            } else if i % 2 == 0 {
-                (100, 90)
-            } else {
-                (90, 100)
-            };
-            s.set_wheel_speeds(i, a, b).unwrap();
-        }
-        s.step(0.05).unwrap();
-        digest(&s, &mut h);
-    }
-    h
-}
-
-/// A Lean crowd pushing around a box and a disc, obstacle stop off.
-fn lean_crowd(seed: u64, n: usize, steps: usize) -> u64 {
-    let side = 2500.0;
-    let mut params = lean(SwarmParams::default());
-    params.robot.obstacle_stop.enabled = false;
-    let arena = Arena::new(side, side)
-        .unwrap()
-        .with_obstacle(Obstacle::Box(Rect::new(750.0, 750.0, 1000.0, 1500.0)))
-        .unwrap()
-        .with_obstacle(Obstacle::Disc(Circle::new(1750.0, 1750.0, 80.0)))
-        .unwrap();
-    let mut s = Swarm::new(params, arena, Seed::root(seed)).unwrap();
-    let _ = s.scatter(n, &mut Seed::root(seed).child("place").rng());
-    let mut rng = Seed::root(seed).child("commands").rng();
-    let mut h = 0xcbf2_9ce4_8422_2325;
-    for step in 0..steps {
-        for i in 0..s.len() {
-            if (step + i) % 5 == 0 {
-                let l = rng.random_range(-250..=250);
-                let r = rng.random_range(-250..=250);
-                s.set_wheel_speeds(i, l, r).unwrap();
-            }
-        }
-        s.step(if step % 3 == 0 { 0.05 } else { 0.031 }).unwrap();
-        digest(&s, &mut h);
-    }
-    h
-}
-
 /// The Lean step must keep giving, bit for bit, the trajectories, counts,
 /// IR readings and packets of its first version. Like
 /// `tests/swarm_golden.rs` it is pinned to x86-64 Linux with glibc's libm
@@ -531,13 +363,7 @@ fn lean_crowd(seed: u64, n: usize, steps: usize) -> u64 {
 #[test]
 #[ignore = "pinned to x86-64 glibc libm; run after changing the Lean step"]
 fn the_lean_step_gives_its_golden_trace() {
-    let got = [
-        bench_like(1000, IrSampling::EveryStep, 60),
-        bench_like(1000, IrSampling::AtPackets, 60),
-        bench_like(40, IrSampling::EveryStep, 100),
-        lean_crowd(1, 400, 120),
-        lean_crowd(2, 150, 120),
-    ];
+    let got = common::golden_runs(lean(SwarmParams::default()));
     println!("{got:#x?}");
     assert_eq!(got, LEAN_GOLDEN);
 }

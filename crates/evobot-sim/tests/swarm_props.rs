@@ -3,61 +3,15 @@
 //! and energy bounds of the model; the same seed gives the same swarm bit
 //! for bit on 1 and 2 threads.
 
-use evobot_sim::evobot::arena::{Arena, Obstacle};
+mod common;
+
+use common::{assert_no_overlap, command, crowd};
+use evobot_sim::evobot::arena::Obstacle;
 use evobot_sim::evobot::kinematics::Pose;
-use evobot_sim::geometry::{Circle, Rect, Vec2};
-use evobot_sim::swarm::{IrSampling, Swarm, SwarmParams, SwarmReading};
+use evobot_sim::geometry::{Circle, Vec2};
+use evobot_sim::swarm::{IrSampling, SwarmParams};
 use proptest::prelude::*;
-use rand::RngExt;
 use rl_core::seed::Seed;
-
-/// A crowded arena with a box and a disc, `n` robots scattered, commands
-/// drawn from the seed.
-fn crowd(params: SwarmParams, n: usize, side: f64, seed: u64) -> Swarm {
-    let arena = Arena::new(side, side)
-        .unwrap()
-        .with_obstacle(Obstacle::Box(Rect::new(
-            side * 0.3,
-            side * 0.3,
-            side * 0.4,
-            side * 0.6,
-        )))
-        .unwrap()
-        .with_obstacle(Obstacle::Disc(Circle::new(side * 0.7, side * 0.7, 80.0)))
-        .unwrap();
-    let mut s = Swarm::new(params, arena, Seed::root(seed)).unwrap();
-    // Crowded may place fewer: the properties hold for any count.
-    let _ = s.scatter(n, &mut Seed::root(seed).child("place").rng());
-    s
-}
-
-fn command(s: &mut Swarm, rng: &mut impl rand::Rng, step: usize) {
-    for i in 0..s.len() {
-        if (step + i) % 7 == 0 {
-            let l = rng.random_range(-200..=200);
-            let r = rng.random_range(-200..=200);
-            s.set_wheel_speeds(i, l, r).unwrap();
-        }
-    }
-}
-
-fn assert_no_overlap(s: &Swarm) -> Result<(), TestCaseError> {
-    let r = s.params().robot.body_radius_mm;
-    let poses = s.poses();
-    for (i, a) in poses.iter().enumerate() {
-        prop_assert!(
-            s.arena().body_is_free(Vec2::new(a.x, a.y), r),
-            "robot {} left the free space: {:?}",
-            i,
-            a
-        );
-        for (j, b) in poses.iter().enumerate().skip(i + 1) {
-            let d = Vec2::new(a.x, a.y).distance(Vec2::new(b.x, b.y));
-            prop_assert!(d >= 2.0 * r, "robots {} and {} overlap: {} mm", i, j, d);
-        }
-    }
-    Ok(())
-}
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
@@ -201,34 +155,9 @@ fn ir_readings_equal_brute_force_casts() {
     }
 }
 
-/// Runs the swarm for `steps` on a pool of `threads` and returns every
-/// pose's bits and every packet.
-fn trace(threads: usize, seed: u64, n: usize, steps: usize) -> (Vec<[u64; 3]>, Vec<SwarmReading>) {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
-        let params = SwarmParams {
-            ir_sampling: IrSampling::EveryStep,
-            ..SwarmParams::default()
-        };
-        let mut s = crowd(params, n, 6000.0, seed);
-        let mut rng = Seed::root(seed).child("commands").rng();
-        let mut poses = Vec::new();
-        let mut packets = Vec::new();
-        for k in 0..steps {
-            command(&mut s, &mut rng, k);
-            s.step(0.05).unwrap();
-            poses.extend(
-                s.poses()
-                    .iter()
-                    .map(|p| [p.x.to_bits(), p.y.to_bits(), p.theta.to_bits()]),
-            );
-            packets.extend_from_slice(s.packets());
-        }
-        (poses, packets)
-    })
+/// [`common::trace`] of a firmware-model swarm.
+fn trace(threads: usize, seed: u64, n: usize, steps: usize) -> (Vec<[u64; 3]>, String) {
+    common::trace(SwarmParams::default(), threads, seed, n, steps)
 }
 
 #[test]
@@ -238,13 +167,10 @@ fn one_and_two_threads_give_the_same_swarm_bit_for_bit() {
     let (b, pb) = trace(2, 5, 1000, 30);
     assert_eq!(a.len(), 30 * 1000);
     assert!(a == b, "poses differ between 1 and 2 threads");
-    assert!(!pa.is_empty());
-    assert_eq!(pa.len(), pb.len());
-    for (x, y) in pa.iter().zip(&pb) {
-        // Bitwise: compare through the debug form, which prints every
-        // f64 exactly (NaN would compare unequal with ==).
-        assert_eq!(format!("{x:?}"), format!("{y:?}"));
-    }
+    // Bitwise: the packets' and IR readings' debug form prints every
+    // f64 exactly (NaN would compare unequal with ==).
+    assert!(pa.contains("SwarmReading"));
+    assert!(pa == pb, "packets or IR differ between 1 and 2 threads");
     // And another seed gives another swarm.
     let (c, _) = trace(2, 6, 1000, 3);
     assert!(c[..3000] != a[..3000]);
@@ -258,6 +184,6 @@ proptest! {
         let (a, pa) = trace(1, seed, n, 8);
         let (b, pb) = trace(2, seed, n, 8);
         prop_assert!(a == b);
-        prop_assert_eq!(format!("{pa:?}"), format!("{pb:?}"));
+        prop_assert!(pa == pb);
     }
 }

@@ -28,6 +28,7 @@
 //! blocked body moves),
 //! `bot` (one member's state), `resolve` (the collision phase, in
 //! parallel groups), [`world`] ([`Swarm`] and its step),
+//! [`scenario`] (the benchmark's arena and its reactive controller),
 //! [`error`].
 //!
 //! ```
@@ -52,6 +53,7 @@ pub mod contact;
 pub mod error;
 pub mod params;
 mod resolve;
+pub mod scenario;
 pub mod sensors;
 pub mod spatial;
 pub mod world;
