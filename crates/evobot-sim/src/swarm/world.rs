@@ -1029,4 +1029,46 @@ mod tests {
         // The crowd did push: many robots were blocked.
         assert!(blocked > 1000, "{blocked} blocked robot-steps");
     }
+
+    /// Lean turns its heading vector by polynomials (no `sin_cos`) while
+    /// the pose's `theta` adds the turns; the two drift apart only by
+    /// rounding. Measured here over 20,000 steps (1000 s) of a robot that
+    /// keeps changing its turn, small turns only (the polynomial path),
+    /// both spin directions: the vector's angle stays within 1e-12 rad of
+    /// `theta` (measured 1.4e-13 on x86-64) and its length within 1e-14 of
+    /// 1 (measured 2.2e-16, the Newton step's doing). Even growing
+    /// linearly, 1e6 steps would stay under 1e-10 rad, far below the IR
+    /// noise, so the vector is not re-synced from `theta`.
+    #[test]
+    fn the_lean_heading_vector_stays_on_theta() {
+        let mut p = SwarmParams::noiseless();
+        p.fidelity = crate::swarm::Fidelity::lean();
+        p.robot.obstacle_stop.enabled = false;
+        let mut s = Swarm::new(p, Arena::new(20_000.0, 20_000.0).unwrap(), Seed::root(2)).unwrap();
+        s.add_robot(Pose::new(10_000.0, 10_000.0, 0.4)).unwrap();
+        let mut rng = Seed::root(2).child("commands").rng();
+        let mut worst = (0.0f64, 0.0f64);
+        for step in 0..20_000 {
+            if step % 25 == 0 {
+                // Mostly curves, sometimes spins: |turn| per step is at
+                // most 2 * 150 mm/s * 0.05 s / wheelbase, inside the
+                // polynomials' range.
+                let l = rng.random_range(-150..=150);
+                let r = rng.random_range(-150..=150);
+                s.set_wheel_speeds(0, l, r).unwrap();
+            }
+            s.step(0.05).unwrap();
+            // (At a wall the body stops but still turns: a disc.)
+            let pose = s.pose(0).unwrap();
+            let h = s.bots[0].lean.heading;
+            let angle = h.y.atan2(h.x);
+            let diff = (angle - pose.theta + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            worst.0 = worst.0.max(diff.abs());
+            worst.1 = worst.1.max((h.x.hypot(h.y) - 1.0).abs());
+        }
+        assert!(worst.0 < 1e-12, "heading drift {:e} rad", worst.0);
+        assert!(worst.1 < 1e-14, "heading length off by {:e}", worst.1);
+    }
 }
