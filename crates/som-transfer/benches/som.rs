@@ -13,6 +13,9 @@
 //!   public SOM benchmark job, 16,000 samples x 300 features, a 25 x 15
 //!   map, Euclidean distance, sigma and learning rate constant within the
 //!   epoch (as MiniSom's `use_epochs=True`).
+//! - `epoch_25x15_euclidean/one_epoch_2_threads`: the same epoch with the
+//!   nodes split between two threads (`Som::train_threads`: the same
+//!   weights bit for bit).
 //! - `epoch_25x15_euclidean/one_epoch_cutoff_1e-12`: the same with nodes
 //!   whose neighbourhood value is below 1e-12 skipped (a speed option;
 //!   MiniSom has none).
@@ -87,7 +90,11 @@ fn epoch(c: &mut Criterion) {
     let base = Som::from_weights(25, 15, 300, w0, p).unwrap();
     let mut g = c.benchmark_group("epoch_25x15_euclidean");
     g.sample_size(10).measurement_time(Duration::from_secs(10));
-    for (name, cutoff) in [("one_epoch", 0.0), ("one_epoch_cutoff_1e-12", 1e-12)] {
+    for (name, cutoff, threads) in [
+        ("one_epoch", 0.0, 1),
+        ("one_epoch_2_threads", 0.0, 2),
+        ("one_epoch_cutoff_1e-12", 1e-12, 1),
+    ] {
         let mut som0 = base.clone();
         let mut q = p;
         q.cutoff = cutoff;
@@ -96,7 +103,12 @@ fn epoch(c: &mut Criterion) {
             b.iter_batched(
                 || (som0.clone(), Seed::root(2).rng()),
                 |(mut som, mut rng)| {
-                    som.train(black_box(&data), &mut rng).unwrap();
+                    if threads == 1 {
+                        som.train(black_box(&data), &mut rng).unwrap();
+                    } else {
+                        som.train_threads(black_box(&data), threads, &mut rng)
+                            .unwrap();
+                    }
                     som
                 },
                 criterion::BatchSize::LargeInput,

@@ -51,6 +51,10 @@ pub enum SomError {
     /// An analysis that needs at least two nodes (topographic error).
     #[error("{0} needs a map of at least two nodes")]
     TooFewNodes(&'static str),
+    /// A thread of a split training run ([`crate::Som::train_threads`])
+    /// stopped (it panicked, or another part stopped) or stalled.
+    #[error("split training run: {0}")]
+    Thread(String),
     /// Saving or loading failed.
     #[error(transparent)]
     Persist(#[from] PersistError),

@@ -162,7 +162,7 @@ const UNIT_ROUNDOFF: f64 = f64::EPSILON / 2.0;
 
 /// Bounds on one vector's elements: `lo <= v_d <= hi` for every `d`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Range {
+pub(crate) struct Range {
     lo: f64,
     hi: f64,
 }
@@ -224,16 +224,32 @@ impl Range {
     }
 }
 
-/// Per-run caches of the Euclidean step.
-pub(crate) struct EuclideanState {
-    /// The range of every input's elements.
-    input_range: Vec<Range>,
+/// The range of every input's elements, for one run (shared by the
+/// threads of a split run, module `split`).
+pub(crate) struct InputRanges(Vec<Range>);
+
+impl InputRanges {
+    pub(crate) fn new<I: AsRef<[f64]>>(inputs: &[I]) -> Self {
+        InputRanges(inputs.iter().map(|x| Range::of(x.as_ref())).collect())
+    }
+}
+
+/// Per-run caches of the Euclidean step for a run of consecutive nodes
+/// (the whole map, or one thread's part of it in a split run).
+#[derive(Default)]
+pub(crate) struct NodeCaches {
     /// `x . w_j` for the input being applied, and for the next one.
     dots: Vec<f64>,
     next_dots: Vec<f64>,
     /// Bounds on each node's weights (exact at the start, then widened by
     /// every step that moves the node).
     node_range: Vec<Range>,
+}
+
+/// Per-run caches of the Euclidean step.
+pub(crate) struct EuclideanState {
+    inputs: InputRanges,
+    nodes: NodeCaches,
 }
 
 /// Whether the computed step `w_d + fl(c fl(x_d - w_d))` leaves every
@@ -404,67 +420,57 @@ impl WithSimd for StepPass<'_> {
     }
 }
 
-impl EuclideanState {
-    pub(crate) fn new<I: AsRef<[f64]>>(inputs: &[I]) -> Self {
-        EuclideanState {
-            input_range: inputs.iter().map(|x| Range::of(x.as_ref())).collect(),
-            dots: Vec::new(),
-            next_dots: Vec::new(),
-            node_range: Vec::new(),
-        }
-    }
-
-    /// Scores every node for input `x` from scratch (`scores[j] = 2 x .
-    /// w_j - |w_j|^2`, larger is nearer) and takes every node's exact
-    /// range (the map may have grown or been renumbered).
-    pub(crate) fn score_all(&mut self, som: &Som, x: &[f64], scores: &mut Vec<f64>) {
-        let n = som.len();
+impl NodeCaches {
+    /// Scores the nodes laid end to end in `weights` (squared norms
+    /// `norms`) for input `x` from scratch (`scores[j] = 2 x . w_j -
+    /// |w_j|^2`, larger is nearer) and takes every node's exact range
+    /// (the map may have grown or been renumbered).
+    pub(crate) fn score_all(
+        &mut self,
+        (weights, norms, dim): (&[f64], &[f64], usize),
+        x: &[f64],
+        scores: &mut Vec<f64>,
+    ) {
         dispatch(ScorePass {
-            weights: &som.weights()[..n * som.dim()],
-            dim: som.dim(),
+            weights,
+            dim,
             x,
             node_range: &mut self.node_range,
             dots: &mut self.dots,
         });
         scores.clear();
-        scores.extend(
-            self.dots
-                .iter()
-                .zip(som.norms())
-                .map(|(&d, &nw)| 2.0 * d - nw),
-        );
+        scores.extend(self.dots.iter().zip(norms).map(|(&d, &nw)| 2.0 * d - nw));
     }
 
-    /// Applies the step towards input `i` (`x`, squared norm `nx`) with
-    /// step sizes `coefs`, and, if `next` is given, scores every node for
-    /// that input in the same pass (each node's weights are read once
-    /// while in L1).
+    /// Applies the step towards input `x` (element range `xr`, squared
+    /// norm `nx`) with step sizes `coefs` to the nodes in `weights` (their
+    /// squared norms in `norms`), and, if `next` is given, scores every
+    /// node for that input in the same pass (each node's weights are read
+    /// once while in L1).
     pub(crate) fn step(
         &mut self,
-        som: &mut Som,
-        (x, i, nx): (&[f64], usize, f64),
+        (weights, norms, dim): (&mut [f64], &mut [f64], usize),
+        (x, xr, nx): (&[f64], Range, f64),
         coefs: &[f64],
         next: Option<&[f64]>,
         scores: &mut Vec<f64>,
     ) {
-        let n = som.len();
+        let n = coefs.len();
         self.next_dots.clear();
         self.next_dots.resize(n, 0.0);
-        let (weights, norms, dim) = som.weights_and_norms_mut();
         dispatch(StepPass {
-            weights,
-            norms,
+            weights: &mut weights[..n * dim],
+            norms: &mut norms[..n],
             dim,
             node_range: &mut self.node_range,
             dots: &self.dots,
             next_dots: &mut self.next_dots,
             x,
-            xr: self.input_range[i],
+            xr,
             nx,
             coefs,
             next,
         });
-        let norms = som.norms();
         if next.is_some() {
             std::mem::swap(&mut self.dots, &mut self.next_dots);
             scores.clear();
@@ -475,6 +481,49 @@ impl EuclideanState {
                     .map(|(&d, &nw)| 2.0 * d - nw),
             );
         }
+    }
+}
+
+impl InputRanges {
+    /// The range of input `i`.
+    pub(crate) fn get(&self, i: usize) -> Range {
+        self.0[i]
+    }
+}
+
+impl EuclideanState {
+    pub(crate) fn new<I: AsRef<[f64]>>(inputs: &[I]) -> Self {
+        EuclideanState {
+            inputs: InputRanges::new(inputs),
+            nodes: NodeCaches::default(),
+        }
+    }
+
+    /// [`NodeCaches::score_all`] over the whole map.
+    pub(crate) fn score_all(&mut self, som: &Som, x: &[f64], scores: &mut Vec<f64>) {
+        let n = som.len();
+        let parts = (&som.weights()[..n * som.dim()], som.norms(), som.dim());
+        self.nodes.score_all(parts, x, scores);
+    }
+
+    /// [`NodeCaches::step`] over the whole map, towards input `i` (`x`,
+    /// squared norm `nx`).
+    pub(crate) fn step(
+        &mut self,
+        som: &mut Som,
+        (x, i, nx): (&[f64], usize, f64),
+        coefs: &[f64],
+        next: Option<&[f64]>,
+        scores: &mut Vec<f64>,
+    ) {
+        let xr = self.inputs.get(i);
+        self.nodes.step(
+            som.weights_and_norms_mut(),
+            (x, xr, nx),
+            coefs,
+            next,
+            scores,
+        );
     }
 }
 

@@ -52,6 +52,7 @@ pub mod kb;
 pub mod params;
 pub mod som;
 mod span;
+mod split;
 
 pub use analysis::UScaling;
 pub use error::{Result, SomError};

@@ -185,13 +185,16 @@ pub(crate) fn check_inputs<I: AsRef<[f64]>>(inputs: &[I], dim: usize) -> Result<
 /// The best score (largest) and its node; ties to the first, or uniformly
 /// at random (reservoir sampling over the tied nodes).
 fn select(scores: &[f64], tie_break: TieBreak, rng: &mut RlRng) -> (usize, f64) {
+    if tie_break == TieBreak::First {
+        return first_best(scores);
+    }
     let mut best = (0, f64::NEG_INFINITY);
     let mut ties = 0u32;
     for (j, &s) in scores.iter().enumerate() {
         if s > best.1 {
             best = (j, s);
             ties = 1;
-        } else if s == best.1 && tie_break == TieBreak::Random {
+        } else if s == best.1 {
             ties += 1;
             if rng.random_range(0..ties) == 0 {
                 best.0 = j;
@@ -201,12 +204,123 @@ fn select(scores: &[f64], tie_break: TieBreak, rng: &mut RlRng) -> (usize, f64) 
     best
 }
 
+/// The best score and its node, ties to the first; `(0, -inf)` if no
+/// score exceeds `-inf`.
+pub(crate) fn first_best(scores: &[f64]) -> (usize, f64) {
+    let mut best = (0, f64::NEG_INFINITY);
+    for (j, &s) in scores.iter().enumerate() {
+        if s > best.1 {
+            best = (j, s);
+        }
+    }
+    best
+}
+
+/// A map's node data, borrowed apart so that module `split` can hand
+/// disjoint runs of nodes to threads.
+pub(crate) struct MapParts<'a> {
+    pub dim: usize,
+    pub coords: &'a [Coord],
+    pub weights: &'a mut [f64],
+    pub norms: &'a mut [f64],
+    pub errors: &'a mut [f64],
+}
+
 /// The cached neighbourhood factors of [`Som::coefficients`], valid for
 /// one `(node generation, sigma)`.
 #[derive(Debug, Default)]
 pub(crate) struct NeighbourTable {
     key: Option<(u64, u64)>,
     values: Vec<f64>,
+}
+
+/// What [`Som::coefficients`] needs of the map besides the nodes'
+/// positions: its parameters, its node generation and its extent (the
+/// table's length). Copied out of the map, so that threads owning disjoint
+/// parts of the weights (module `split`) can compute their nodes'
+/// coefficients with the same expressions.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct MapGeometry {
+    params: SomParams,
+    generation: u64,
+    /// `None`: the `coords` given are the whole map, and the extent is
+    /// taken from them when the table must be rebuilt (only then: the
+    /// serial step does not pay for it every step).
+    extent: Option<usize>,
+}
+
+/// The table length for nodes at `coords`: the larger side of their
+/// bounding box.
+fn extent_of(coords: &[Coord]) -> usize {
+    let (r0, c0, r1, c1) = bounds_of(coords);
+    (r1 - r0).max(c1 - c0) as usize + 1
+}
+
+/// `(min row, min col, max row, max col)` over `coords`.
+fn bounds_of(coords: &[Coord]) -> (i32, i32, i32, i32) {
+    coords.iter().fold(
+        (i32::MAX, i32::MAX, i32::MIN, i32::MIN),
+        |(a, b, c, d), &(r, k)| (a.min(r), b.min(k), c.max(r), d.max(k)),
+    )
+}
+
+impl MapGeometry {
+    /// The geometry of `som`, its extent taken now (for callers that pass
+    /// part of the nodes to [`MapGeometry::coefficients`]).
+    pub(crate) fn of(som: &Som) -> Self {
+        MapGeometry {
+            params: som.params,
+            generation: som.generation,
+            extent: Some(extent_of(&som.coords)),
+        }
+    }
+
+    /// The map's parameters.
+    pub(crate) fn params(&self) -> &SomParams {
+        &self.params
+    }
+
+    /// The step sizes of the nodes at `coords` for a winner at `win`
+    /// (see [`Som::coefficients`]).
+    pub(crate) fn coefficients(
+        &self,
+        coords: &[Coord],
+        win: Coord,
+        sigma: f64,
+        kappa: f64,
+        table: &mut NeighbourTable,
+        out: &mut Vec<f64>,
+    ) {
+        let p = &self.params;
+        let (wr, wc) = win;
+        let d2s = 2.0 * sigma * sigma;
+        if p.neighbourhood == Neighbourhood::GaussianSquared {
+            let key = (self.generation, sigma.to_bits());
+            if table.key != Some(key) {
+                let extent = self.extent.unwrap_or_else(|| extent_of(coords));
+                table.values.clear();
+                table
+                    .values
+                    .extend((0..extent).map(|k| (-((k * k) as f64) / d2s).exp()));
+                table.key = Some(key);
+            }
+        }
+        let table = &table.values;
+        out.clear();
+        out.extend(coords.iter().map(|&(r, c)| {
+            let (dr, dc) = (
+                (r - wr).unsigned_abs() as usize,
+                (c - wc).unsigned_abs() as usize,
+            );
+            let h = match p.neighbourhood {
+                Neighbourhood::GaussianSquared => table[dr] * table[dc],
+                Neighbourhood::GaussianLinear => {
+                    (-(((dr * dr + dc * dc) as f64).sqrt()) / d2s).exp()
+                }
+            };
+            if h < p.cutoff { 0.0 } else { h * kappa }
+        }));
+    }
 }
 
 /// How the inputs of a run are drawn.
@@ -422,6 +536,17 @@ impl Som {
         (&mut self.weights, &mut self.norms_sq, self.dim)
     }
 
+    /// The node data borrowed apart (module `split`).
+    pub(crate) fn parts_mut(&mut self) -> MapParts<'_> {
+        MapParts {
+            dim: self.dim,
+            coords: &self.coords,
+            weights: &mut self.weights,
+            norms: &mut self.norms_sq,
+            errors: &mut self.errors,
+        }
+    }
+
     /// The side `s` if the nodes are exactly the square `(0..s) x (0..s)`.
     pub fn is_full_square(&self) -> Option<usize> {
         let n = self.len();
@@ -436,10 +561,7 @@ impl Som {
 
     /// `(min row, min col, max row, max col)` over the nodes.
     pub fn bounds(&self) -> (i32, i32, i32, i32) {
-        self.coords.iter().fold(
-            (i32::MAX, i32::MAX, i32::MIN, i32::MIN),
-            |(a, b, c, d), &(r, k)| (a.min(r), b.min(k), c.max(r), d.max(k)),
-        )
+        bounds_of(&self.coords)
     }
 
     /// Adds a node at a free grid position (for growth rules).
@@ -650,6 +772,99 @@ impl Som {
         self.run(inputs, Plan::Fixed(order), &growth, rng)
     }
 
+    /// [`Som::train`] with the nodes split between `threads` threads, one
+    /// contiguous run of nodes each, for the Euclidean job of MiniSom's
+    /// users (a fixed map). The result is [`Som::train`]'s, bit for bit,
+    /// for any thread count: each node's update and score are the same
+    /// operations in the same order, the threads agree on each step's
+    /// winner by comparing their parts' best scores in node order (ties to
+    /// the first node, as [`TieBreak::First`]), and every thread draws the
+    /// inputs from its own copy of `rng`'s stream, so `rng` ends where
+    /// [`Som::train`] leaves it.
+    ///
+    /// The split applies to Euclidean maps with [`GrowthKind::Off`] and
+    /// [`TieBreak::First`] (MiniSom's setting); any other map, or
+    /// `threads == 1`, trains on the calling thread exactly as
+    /// [`Som::train`]. The threads wait for each other once per step
+    /// (spinning, then yielding), so they pay off only when each has a core
+    /// of its own: docs/performance.md has the measurements.
+    ///
+    /// ```
+    /// use som_transfer::{Som, SomParams};
+    /// use rl_core::seed::Seed;
+    ///
+    /// let mut rng = Seed::root(3).rng();
+    /// let params = SomParams::minisom(1.0, 0.5, 200)?;
+    /// let base = Som::random(6, 5, 4, params, &mut rng)?;
+    /// let data: Vec<Vec<f64>> = (0..50).map(|i| vec![(i % 7) as f64, 1.0, 0.5, (i % 3) as f64]).collect();
+    /// let (mut one, mut two) = (base.clone(), base);
+    /// let (mut r1, mut r2) = (Seed::root(4).rng(), Seed::root(4).rng());
+    /// one.train(&data, &mut r1)?;
+    /// two.train_threads(&data, 2, &mut r2)?;
+    /// assert_eq!(one, two); // the same weights and errors, bit for bit
+    /// # Ok::<(), som_transfer::SomError>(())
+    /// ```
+    ///
+    /// [`GrowthKind::Off`]: crate::GrowthKind::Off
+    pub fn train_threads<I: AsRef<[f64]> + Sync>(
+        &mut self,
+        inputs: &[I],
+        threads: usize,
+        rng: &mut RlRng,
+    ) -> Result<TrainReport> {
+        rl_core::params::nonzero("threads", threads)?;
+        if !self.splits(threads) {
+            return self.train(inputs, rng);
+        }
+        check_inputs(inputs, self.dim)?;
+        self.run_split(inputs, Plan::Random, threads, rng)
+    }
+
+    /// [`Som::train_in_order`] with the nodes split between `threads`
+    /// threads, as [`Som::train_threads`]: the same result, bit for bit.
+    pub fn train_in_order_threads<I: AsRef<[f64]> + Sync>(
+        &mut self,
+        inputs: &[I],
+        order: &[usize],
+        threads: usize,
+        rng: &mut RlRng,
+    ) -> Result<TrainReport> {
+        rl_core::params::nonzero("threads", threads)?;
+        if !self.splits(threads) {
+            return self.train_in_order(inputs, order, rng);
+        }
+        if let Some(&index) = order.iter().find(|&&i| i >= inputs.len()) {
+            return Err(SomError::BadIndex {
+                index,
+                len: inputs.len(),
+            });
+        }
+        rl_core::params::nonzero("order length", order.len())?;
+        check_inputs(inputs, self.dim)?;
+        self.run_split(inputs, Plan::Fixed(order), threads, rng)
+    }
+
+    /// Whether [`Som::train_threads`] splits this map between `threads`
+    /// threads.
+    fn splits(&self, threads: usize) -> bool {
+        let p = &self.params;
+        threads > 1
+            && self.len() > 1
+            && p.distance == Distance::Euclidean
+            && p.growth == crate::GrowthKind::Off
+            && p.tie_break == TieBreak::First
+    }
+
+    /// The schedule of a run: `(iterations, steps per iteration)`.
+    pub(crate) fn schedule_of(&self, plan: &Plan<'_>, m: usize) -> (usize, usize) {
+        let p = &self.params;
+        match (plan, p.schedule) {
+            (Plan::Fixed(order), _) => (order.len(), 1),
+            (Plan::Random, Schedule::Passes) => (p.iterations, m),
+            (Plan::Random, Schedule::Samples) => (p.iterations, 1),
+        }
+    }
+
     fn run<I: AsRef<[f64]>, G: Growth + ?Sized>(
         &mut self,
         inputs: &[I],
@@ -663,11 +878,7 @@ impl Som {
         self.errors.iter_mut().for_each(|e| *e = 0.0);
         let p = self.params;
         let m = inputs.len();
-        let (iterations, per_iteration) = match (&plan, p.schedule) {
-            (Plan::Fixed(order), _) => (order.len(), 1),
-            (Plan::Random, Schedule::Passes) => (p.iterations, m),
-            (Plan::Random, Schedule::Samples) => (p.iterations, 1),
-        };
+        let (iterations, per_iteration) = self.schedule_of(&plan, m);
         let mut growth_events = 0;
         let mut steps = 0;
         let (mut table, mut coefs) = (NeighbourTable::default(), Vec::new());
@@ -814,36 +1025,12 @@ impl Som {
         table: &mut NeighbourTable,
         out: &mut Vec<f64>,
     ) {
-        let p = &self.params;
-        let (wr, wc) = self.coords[win];
-        let d2s = 2.0 * sigma * sigma;
-        if p.neighbourhood == Neighbourhood::GaussianSquared {
-            let key = (self.generation, sigma.to_bits());
-            if table.key != Some(key) {
-                let (r0, c0, r1, c1) = self.bounds();
-                let extent = (r1 - r0).max(c1 - c0) as usize + 1;
-                table.values.clear();
-                table
-                    .values
-                    .extend((0..extent).map(|k| (-((k * k) as f64) / d2s).exp()));
-                table.key = Some(key);
-            }
-        }
-        let table = &table.values;
-        out.clear();
-        out.extend(self.coords.iter().map(|&(r, c)| {
-            let (dr, dc) = (
-                (r - wr).unsigned_abs() as usize,
-                (c - wc).unsigned_abs() as usize,
-            );
-            let h = match p.neighbourhood {
-                Neighbourhood::GaussianSquared => table[dr] * table[dc],
-                Neighbourhood::GaussianLinear => {
-                    (-(((dr * dr + dc * dc) as f64).sqrt()) / d2s).exp()
-                }
-            };
-            if h < p.cutoff { 0.0 } else { h * kappa }
-        }));
+        let geometry = MapGeometry {
+            params: self.params,
+            generation: self.generation,
+            extent: None,
+        };
+        geometry.coefficients(&self.coords, self.coords[win], sigma, kappa, table, out);
     }
 
     /// Whether every coefficient [`Som::coefficients`] would return for

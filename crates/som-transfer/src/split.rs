@@ -1,0 +1,322 @@
+//! The Euclidean training run ([`Som::train_threads`]) with the nodes
+//! split between threads, each owning one contiguous run of nodes (its
+//! weights, norms, errors and the caches of module `euclidean`) for the
+//! whole run.
+//!
+//! A step of Algorithm 6 on a fixed map is, per node, independent work
+//! (move the node, score it for the next input) except for one global
+//! decision: the winner. So each thread keeps its part's scores, and once
+//! per step the threads post their part's best `(node, score)` on a
+//! [`Board`] and read everyone's: the winner is the best of the posts in
+//! node order, strict `>` from the first part on, which is
+//! [`TieBreak::First`](crate::TieBreak::First)'s winner over the whole map
+//! (the first node of the largest score). Every thread then computes its
+//! own nodes' step sizes with the same expressions as the serial step
+//! ([`MapGeometry`]), the winner's owner adds its error, and each thread
+//! moves and scores its nodes with the serial step's code
+//! ([`NodeCaches::step`]). Nothing is summed across threads, so the weights,
+//! norms and errors are those of the serial run bit for bit, for any
+//! thread count.
+//!
+//! Inputs: under [`Plan::Random`] every thread draws the input indices from
+//! its own clone of the caller's generator, in the serial run's order (on
+//! a map that does not grow and breaks ties to the first node, the input
+//! draws are the only draws), and the calling thread's generator is the
+//! caller's own, so it ends where the serial run leaves it.
+//!
+//! Waiting: a post is three atomics in one of two slots per part (by the
+//! step's parity: a part cannot post step `s + 2` before every other part
+//! has posted `s + 1`, which each does only after reading step `s`). A
+//! reader spins briefly, then yields; it gives up with
+//! [`SomError::Thread`] if the poster's thread has ended without posting
+//! (a panic, or an error) or if no post arrives within [`STALL`].
+
+use crate::error::{Result, SomError};
+use crate::euclidean::{InputRanges, NodeCaches};
+use crate::som::{MapGeometry, MapParts, NeighbourTable, Plan, Som, TrainReport, dist_sq, dot};
+use rand::RngExt;
+use rl_core::seed::RlRng;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+/// How long a thread waits for another's post before giving up. A post
+/// normally follows within one pass over a part of the map (microseconds
+/// to milliseconds); this bounds the wait if a thread stalls.
+pub(crate) const STALL: Duration = Duration::from_secs(60);
+
+/// Spins before a waiting thread starts yielding its core.
+const SPINS: u32 = 2000;
+
+/// One part's post for one step parity.
+#[derive(Default)]
+struct Slot {
+    /// `step + 1` once the post for `step` is complete (0: none yet).
+    seq: AtomicU64,
+    node: AtomicUsize,
+    score: AtomicU64,
+}
+
+/// The posts of every part, and whether each part's thread still runs.
+struct Board {
+    slots: Vec<[Slot; 2]>,
+    alive: Vec<AtomicBool>,
+}
+
+/// Marks a part's thread as ended when dropped (also when it unwinds).
+struct Alive<'a>(&'a AtomicBool);
+
+impl Drop for Alive<'_> {
+    fn drop(&mut self) {
+        self.0.store(false, Ordering::Release);
+    }
+}
+
+impl Board {
+    fn new(parts: usize) -> Self {
+        Board {
+            slots: (0..parts).map(|_| Default::default()).collect(),
+            alive: (0..parts).map(|_| AtomicBool::new(true)).collect(),
+        }
+    }
+
+    fn post(&self, part: usize, step: usize, (node, score): (usize, f64)) {
+        let slot = &self.slots[part][step % 2];
+        slot.node.store(node, Ordering::Relaxed);
+        slot.score.store(score.to_bits(), Ordering::Relaxed);
+        // Release: the two stores above are visible to whoever sees seq.
+        slot.seq.store(step as u64 + 1, Ordering::Release);
+    }
+
+    fn read(&self, part: usize, step: usize) -> Result<(usize, f64)> {
+        let slot = &self.slots[part][step % 2];
+        let want = step as u64 + 1;
+        let take = || {
+            (slot.seq.load(Ordering::Acquire) == want).then(|| {
+                (
+                    slot.node.load(Ordering::Relaxed),
+                    f64::from_bits(slot.score.load(Ordering::Relaxed)),
+                )
+            })
+        };
+        let mut spins = 0u32;
+        let mut since: Option<Instant> = None;
+        loop {
+            if let Some(post) = take() {
+                return Ok(post);
+            }
+            if !self.alive[part].load(Ordering::Acquire) {
+                // A post made before the thread ended is visible now.
+                return take().ok_or_else(|| {
+                    SomError::Thread(format!("part {part} ended before posting step {step}"))
+                });
+            }
+            if spins < SPINS {
+                spins += 1;
+                std::hint::spin_loop();
+            } else {
+                let start = *since.get_or_insert_with(Instant::now);
+                if start.elapsed() > STALL {
+                    return Err(SomError::Thread(format!(
+                        "no post from part {part} for step {step} within {STALL:?}"
+                    )));
+                }
+                std::thread::yield_now();
+            }
+        }
+    }
+}
+
+/// What every part reads and nobody writes.
+struct Shared<'a, I> {
+    inputs: &'a [I],
+    input_norms: &'a [f64],
+    ranges: &'a InputRanges,
+    /// Every node's position (the winner may be in any part).
+    coords: &'a [crate::som::Coord],
+    geometry: MapGeometry,
+    dim: usize,
+    iterations: usize,
+    per_iteration: usize,
+    plan: &'a Plan<'a>,
+    board: &'a Board,
+}
+
+/// One thread's nodes: `first..first + len` of the map.
+struct Part<'a> {
+    index: usize,
+    first: usize,
+    weights: &'a mut [f64],
+    norms: &'a mut [f64],
+    errors: &'a mut [f64],
+}
+
+impl<I: AsRef<[f64]> + Sync> Shared<'_, I> {
+    /// Runs every step of the run on `part`, drawing random inputs from
+    /// `rng`.
+    fn run(&self, part: Part<'_>, rng: &mut RlRng) -> Result<()> {
+        let _alive = Alive(&self.board.alive[part.index]);
+        let Part {
+            index,
+            first,
+            weights,
+            norms,
+            errors,
+        } = part;
+        let (dim, len) = (self.dim, errors.len());
+        let coords = &self.coords[first..first + len];
+        let p = self.geometry.params();
+        let m = self.inputs.len();
+        let total = self.iterations * self.per_iteration;
+        let draw = |k: usize, rng: &mut RlRng| match self.plan {
+            Plan::Fixed(order) => order[k],
+            Plan::Random => rng.random_range(0..m),
+        };
+        let mut caches = NodeCaches::default();
+        let (mut scores, mut coefs) = (Vec::with_capacity(len), Vec::with_capacity(len));
+        let mut table = NeighbourTable::default();
+        let mut i = draw(0, rng);
+        caches.score_all((weights, norms, dim), self.inputs[i].as_ref(), &mut scores);
+        let parts = self.board.slots.len();
+        for step in 0..total {
+            let x = self.inputs[i].as_ref();
+            let (j, best) = crate::som::first_best(&scores);
+            let mine = (first + j, best);
+            self.board.post(index, step, mine);
+            let mut win = if index == 0 {
+                mine
+            } else {
+                self.board.read(0, step)?
+            };
+            for q in 1..parts {
+                let post = if q == index {
+                    mine
+                } else {
+                    self.board.read(q, step)?
+                };
+                if post.1 > win.1 {
+                    win = post;
+                }
+            }
+            let win = win.0;
+            if let Some(local) = win.checked_sub(first).filter(|&l| l < len) {
+                // The exact squared distance, as the serial run adds.
+                errors[local] += dist_sq(x, &weights[local * dim..(local + 1) * dim]);
+            }
+            let t = step / self.per_iteration;
+            let sigma = p.sigma_decay.at(p.sigma0, t, self.iterations);
+            let kappa = p.kappa_decay.at(p.kappa0, t, self.iterations);
+            self.geometry.coefficients(
+                coords,
+                self.coords[win],
+                sigma,
+                kappa,
+                &mut table,
+                &mut coefs,
+            );
+            let next = (step + 1 < total).then(|| draw(step + 1, rng));
+            caches.step(
+                (weights, norms, dim),
+                (x, self.ranges.get(i), self.input_norms[i]),
+                &coefs,
+                next.map(|k| self.inputs[k].as_ref()),
+                &mut scores,
+            );
+            if let Some(k) = next {
+                i = k;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Som {
+    /// [`Som::train_threads`]'s split run (the caller has checked that
+    /// the map splits and the inputs are valid).
+    pub(crate) fn run_split<I: AsRef<[f64]> + Sync>(
+        &mut self,
+        inputs: &[I],
+        plan: Plan<'_>,
+        threads: usize,
+        rng: &mut RlRng,
+    ) -> Result<TrainReport> {
+        let input_norms: Vec<f64> = inputs.iter().map(|x| dot(x.as_ref(), x.as_ref())).collect();
+        let ranges = InputRanges::new(inputs);
+        let (iterations, per_iteration) = self.schedule_of(&plan, inputs.len());
+        let geometry = MapGeometry::of(self);
+        let n = self.len();
+        let parts = threads.min(n);
+        let board = Board::new(parts);
+        self.errors_mut().iter_mut().for_each(|e| *e = 0.0);
+        self.refresh_norms();
+        let MapParts {
+            dim,
+            coords,
+            mut weights,
+            mut norms,
+            mut errors,
+        } = self.parts_mut();
+        let shared = Shared {
+            inputs,
+            input_norms: &input_norms,
+            ranges: &ranges,
+            coords,
+            geometry,
+            dim,
+            iterations,
+            per_iteration,
+            plan: &plan,
+            board: &board,
+        };
+        // Contiguous parts of n / parts nodes, the first n % parts one
+        // larger.
+        let mut split = Vec::with_capacity(parts);
+        let mut first = 0;
+        for index in 0..parts {
+            let len = n / parts + usize::from(index < n % parts);
+            let (w, wr) = std::mem::take(&mut weights).split_at_mut(len * dim);
+            let (nr, nrest) = std::mem::take(&mut norms).split_at_mut(len);
+            let (e, er) = std::mem::take(&mut errors).split_at_mut(len);
+            (weights, norms, errors) = (wr, nrest, er);
+            split.push(Part {
+                index,
+                first,
+                weights: w,
+                norms: nr,
+                errors: e,
+            });
+            first += len;
+        }
+        let mut split = split.into_iter();
+        let Some(own) = split.next() else {
+            return Err(SomError::TooFewNodes("a split run"));
+        };
+        let outcome = std::thread::scope(|scope| {
+            let handles: Vec<_> = split
+                .map(|part| {
+                    let (shared, mut rng) = (&shared, rng.clone());
+                    scope.spawn(move || shared.run(part, &mut rng))
+                })
+                .collect();
+            let mut outcome = shared.run(own, rng);
+            for h in handles {
+                let joined = h
+                    .join()
+                    .unwrap_or_else(|_| Err(SomError::Thread("a training thread panicked".into())));
+                // The first error in part order is the one reported (a
+                // part that stops makes the others stop too).
+                outcome = outcome.and(joined);
+            }
+            outcome
+        });
+        self.refresh_norms();
+        outcome?;
+        Ok(TrainReport {
+            iterations,
+            steps: iterations * per_iteration,
+            growth_events: 0,
+            nodes_before: n,
+            nodes_after: n,
+            total_error: self.total_error(),
+        })
+    }
+}

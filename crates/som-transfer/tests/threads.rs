@@ -1,0 +1,178 @@
+//! `Som::train_threads` and `Som::train_in_order_threads`: the nodes split
+//! between threads give the serial run's weights, errors and report bit
+//! for bit, for any thread count, and leave the generator where the serial
+//! run leaves it; maps the split does not apply to train as before.
+
+use proptest::prelude::*;
+use rand::RngExt;
+use rl_core::seed::Seed;
+use som_transfer::{Decay, Schedule, Som, SomError, SomParams};
+
+fn bits(som: &Som) -> (Vec<u64>, Vec<u64>) {
+    (
+        som.weights().iter().map(|w| w.to_bits()).collect(),
+        som.errors().iter().map(|e| e.to_bits()).collect(),
+    )
+}
+
+fn data(seed: u64, m: usize, dim: usize) -> Vec<Vec<f64>> {
+    let mut rng = Seed::root(seed).child("data").rng();
+    (0..m)
+        .map(|_| (0..dim).map(|_| rng.random::<f64>() * 4.0 - 2.0).collect())
+        .collect()
+}
+
+/// Serial and split runs of the same map on the same data and seed: the
+/// maps, the reports and the generators' next draws.
+fn both(
+    base: &Som,
+    inputs: &[Vec<f64>],
+    threads: usize,
+    order: Option<&[usize]>,
+) -> ((Som, u64), (Som, u64)) {
+    let run = |t: usize| {
+        let mut som = base.clone();
+        let mut rng = Seed::root(9).child("train").rng();
+        let report = match (order, t) {
+            (None, 0) => som.train(inputs, &mut rng),
+            (None, t) => som.train_threads(inputs, t, &mut rng),
+            (Some(o), 0) => som.train_in_order(inputs, o, &mut rng),
+            (Some(o), t) => som.train_in_order_threads(inputs, o, t, &mut rng),
+        }
+        .unwrap();
+        assert_eq!(report.nodes_after, som.len());
+        assert_eq!(report.total_error.to_bits(), som.total_error().to_bits());
+        (som, rng.random::<u64>())
+    };
+    (run(0), run(threads))
+}
+
+fn minisom_map(rows: usize, cols: usize, dim: usize, schedule: Schedule, cutoff: f64) -> Som {
+    let mut p = SomParams::minisom(1.5, 0.5, 3).unwrap();
+    p.schedule = schedule;
+    p.cutoff = cutoff;
+    let mut rng = Seed::root(4).child("map").rng();
+    let w: Vec<f64> = (0..rows * cols * dim)
+        .map(|_| rng.random::<f64>() * 2.0 - 1.0)
+        .collect();
+    Som::from_weights(rows, cols, dim, w, p).unwrap()
+}
+
+#[test]
+fn split_runs_equal_the_serial_run_bit_for_bit() {
+    // 7 x 5 = 35 nodes: parts of unequal size for 2, 3 and 4 threads; a
+    // dimension that is not a multiple of the 8 accumulator lanes.
+    for (schedule, cutoff) in [
+        (Schedule::Passes, 0.0),
+        (Schedule::Samples, 0.0),
+        (Schedule::Passes, 1e-9),
+    ] {
+        let base = minisom_map(7, 5, 13, schedule, cutoff);
+        let inputs = data(1, 60, 13);
+        for threads in [1, 2, 3, 4, 35, 64] {
+            let ((a, ra), (b, rb)) = both(&base, &inputs, threads, None);
+            assert!(
+                bits(&a) == bits(&b),
+                "{schedule:?} {cutoff} {threads} threads"
+            );
+            assert_eq!(ra, rb, "the generator ends elsewhere ({threads} threads)");
+            // Training moved the map: the comparison is not vacuous.
+            assert!(bits(&a) != bits(&base));
+        }
+    }
+}
+
+#[test]
+fn split_runs_in_a_fixed_order_equal_the_serial_run() {
+    let base = minisom_map(4, 6, 9, Schedule::Samples, 0.0);
+    let inputs = data(2, 30, 9);
+    let order: Vec<usize> = (0..500).map(|t| (t * 7) % inputs.len()).collect();
+    for threads in [2, 3, 5] {
+        let ((a, ra), (b, rb)) = both(&base, &inputs, threads, Some(&order));
+        assert!(bits(&a) == bits(&b), "{threads} threads");
+        assert_eq!(ra, rb);
+    }
+}
+
+/// Ties: identical nodes score the same for every input; the winner must
+/// be the first of them in node order, across parts.
+#[test]
+fn ties_go_to_the_first_node_across_parts() {
+    let mut p = SomParams::minisom(0.3, 0.5, 40).unwrap();
+    p.sigma_decay = Decay::Constant;
+    // Every node the same vector: each step's first winner is node 0.
+    let w = vec![0.25; 12 * 3];
+    let base = Som::from_weights(3, 4, 3, w, p).unwrap();
+    let inputs = data(3, 10, 3);
+    for threads in [2, 3, 4] {
+        let ((a, _), (b, _)) = both(&base, &inputs, threads, None);
+        assert!(bits(&a) == bits(&b), "{threads} threads");
+    }
+}
+
+#[test]
+fn maps_the_split_does_not_apply_to_train_as_before() {
+    // Cosine (the knowledge base's distance) and a growing map.
+    let mut rng = Seed::root(5).rng();
+    let cosine = Som::random(
+        3,
+        3,
+        6,
+        SomParams::author().with_iterations(20).unwrap(),
+        &mut rng,
+    )
+    .unwrap();
+    let inputs = data(4, 8, 6);
+    let ((a, ra), (b, rb)) = both(&cosine, &inputs, 2, None);
+    assert!(bits(&a) == bits(&b));
+    assert_eq!(ra, rb);
+}
+
+#[test]
+fn bad_arguments_are_typed_errors() {
+    let base = minisom_map(3, 3, 4, Schedule::Passes, 0.0);
+    let inputs = data(6, 5, 4);
+    let mut rng = Seed::root(1).rng();
+    let mut som = base.clone();
+    assert!(matches!(
+        som.train_threads(&inputs, 0, &mut rng),
+        Err(SomError::Param(_))
+    ));
+    assert!(matches!(
+        som.train_in_order_threads(&inputs, &[0, 9], 2, &mut rng),
+        Err(SomError::BadIndex { index: 9, len: 5 })
+    ));
+    let short = vec![vec![1.0; 3]];
+    assert!(som.train_threads(&short, 2, &mut rng).is_err());
+    let nan = vec![vec![f64::NAN; 4]];
+    assert!(matches!(
+        som.train_threads(&nan, 2, &mut rng),
+        Err(SomError::NonFinite { .. })
+    ));
+    // Nothing moved on a rejected call.
+    assert!(som == base);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// Any map shape, dimension, data, schedule and thread count: the
+    /// split run is the serial run.
+    #[test]
+    fn prop_split_equals_serial(
+        rows in 1usize..6,
+        cols in 2usize..6,
+        dim in 1usize..20,
+        m in 1usize..25,
+        threads in 1usize..6,
+        passes in any::<bool>(),
+        seed in any::<u64>(),
+    ) {
+        let schedule = if passes { Schedule::Passes } else { Schedule::Samples };
+        let base = minisom_map(rows, cols, dim, schedule, 0.0);
+        let inputs = data(seed, m, dim);
+        let ((a, ra), (b, rb)) = both(&base, &inputs, threads, None);
+        prop_assert!(bits(&a) == bits(&b));
+        prop_assert_eq!(ra, rb);
+    }
+}
