@@ -320,3 +320,51 @@ impl Som {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_post_is_read_by_step_and_parity() {
+        let b = Board::new(2);
+        b.post(1, 0, (7, 0.5));
+        b.post(1, 1, (3, -2.0));
+        assert_eq!(b.read(1, 0).unwrap(), (7, 0.5));
+        assert_eq!(b.read(1, 1).unwrap(), (3, -2.0));
+        // Step 2 reuses step 0's slot.
+        b.post(1, 2, (9, f64::NEG_INFINITY));
+        assert_eq!(b.read(1, 2).unwrap(), (9, f64::NEG_INFINITY));
+    }
+
+    #[test]
+    fn a_thread_that_ends_without_posting_stops_its_readers() {
+        let b = Board::new(2);
+        drop(Alive(&b.alive[1]));
+        assert!(matches!(b.read(1, 0), Err(SomError::Thread(_))));
+    }
+
+    #[test]
+    fn a_post_made_before_the_thread_ended_is_still_read() {
+        let b = Board::new(2);
+        b.post(1, 4, (2, 1.0));
+        drop(Alive(&b.alive[1]));
+        assert_eq!(b.read(1, 4).unwrap(), (2, 1.0));
+        assert!(b.read(1, 5).is_err());
+    }
+
+    /// A reader waiting on another thread's post gets it (the waiting
+    /// path: spinning, then yielding).
+    #[test]
+    fn a_reader_waits_for_a_late_post() {
+        let b = Board::new(2);
+        std::thread::scope(|s| {
+            s.spawn(|| {
+                let _alive = Alive(&b.alive[1]);
+                std::thread::sleep(Duration::from_millis(30));
+                b.post(1, 0, (5, 2.5));
+            });
+            assert_eq!(b.read(1, 0).unwrap(), (5, 2.5));
+        });
+    }
+}
