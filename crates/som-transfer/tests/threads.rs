@@ -60,16 +60,17 @@ fn minisom_map(rows: usize, cols: usize, dim: usize, schedule: Schedule, cutoff:
 
 #[test]
 fn split_runs_equal_the_serial_run_bit_for_bit() {
-    // 7 x 5 = 35 nodes: parts of unequal size for 2, 3 and 4 threads; a
-    // dimension that is not a multiple of the 8 accumulator lanes.
+    // 9 x 7 = 63 nodes: four chunks of 16 (the last short) dealt to 2, 3
+    // or 4 threads, more threads than chunks; a dimension that is not a
+    // multiple of the 8 accumulator lanes.
     for (schedule, cutoff) in [
         (Schedule::Passes, 0.0),
         (Schedule::Samples, 0.0),
         (Schedule::Passes, 1e-9),
     ] {
-        let base = minisom_map(7, 5, 13, schedule, cutoff);
+        let base = minisom_map(9, 7, 13, schedule, cutoff);
         let inputs = data(1, 60, 13);
-        for threads in [1, 2, 3, 4, 35, 64] {
+        for threads in [1, 2, 3, 4, 5, 64] {
             let ((a, ra), (b, rb)) = both(&base, &inputs, threads, None);
             assert!(
                 bits(&a) == bits(&b),
@@ -84,7 +85,7 @@ fn split_runs_equal_the_serial_run_bit_for_bit() {
 
 #[test]
 fn split_runs_in_a_fixed_order_equal_the_serial_run() {
-    let base = minisom_map(4, 6, 9, Schedule::Samples, 0.0);
+    let base = minisom_map(6, 9, 9, Schedule::Samples, 0.0);
     let inputs = data(2, 30, 9);
     let order: Vec<usize> = (0..500).map(|t| (t * 7) % inputs.len()).collect();
     for threads in [2, 3, 5] {
@@ -94,17 +95,21 @@ fn split_runs_in_a_fixed_order_equal_the_serial_run() {
     }
 }
 
-/// Ties: identical nodes score the same for every input; the winner must
-/// be the first of them in node order, across parts.
+/// Ties: identical nodes score the same for every input, and the winner
+/// must be the lowest of them in node order whichever thread holds it:
+/// with the first 16 nodes far away, the tie is among nodes 16-47, which
+/// two or three threads share.
 #[test]
-fn ties_go_to_the_first_node_across_parts() {
+fn ties_go_to_the_lowest_node_across_parts() {
     let mut p = SomParams::minisom(0.3, 0.5, 40).unwrap();
     p.sigma_decay = Decay::Constant;
-    // Every node the same vector: each step's first winner is node 0.
-    let w = vec![0.25; 12 * 3];
-    let base = Som::from_weights(3, 4, 3, w, p).unwrap();
-    let inputs = data(3, 10, 3);
-    for threads in [2, 3, 4] {
+    let (rows, cols, dim) = (6, 8, 3);
+    let w: Vec<f64> = (0..rows * cols * dim)
+        .map(|k| if k < 16 * dim { 50.0 } else { 0.25 })
+        .collect();
+    let base = Som::from_weights(rows, cols, dim, w, p).unwrap();
+    let inputs = data(3, 10, dim);
+    for threads in [2, 3] {
         let ((a, _), (b, _)) = both(&base, &inputs, threads, None);
         assert!(bits(&a) == bits(&b), "{threads} threads");
     }
@@ -160,8 +165,8 @@ proptest! {
     /// split run is the serial run.
     #[test]
     fn prop_split_equals_serial(
-        rows in 1usize..6,
-        cols in 2usize..6,
+        rows in 1usize..12,
+        cols in 2usize..10,
         dim in 1usize..20,
         m in 1usize..25,
         threads in 1usize..6,
