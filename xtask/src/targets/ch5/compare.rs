@@ -238,6 +238,12 @@ pub struct MethodSummary {
     pub learning: Vec<f64>,
     /// Each run's interactions.
     pub steps: Vec<f64>,
+    /// Each run's share of learning episodes that reached the goal.
+    pub goal_share: Vec<f64>,
+    /// Each run's interactions per learning episode.
+    pub steps_per_episode: Vec<f64>,
+    /// Each run's share of interactions whose action a source chose.
+    pub guided_share: Vec<f64>,
     /// The index (among the outputs) of each summarised run, to pair runs.
     pub ids: Vec<usize>,
 }
@@ -255,6 +261,9 @@ impl MethodSummary {
             early: vec![],
             learning: vec![],
             steps: vec![],
+            goal_share: vec![],
+            steps_per_episode: vec![],
+            guided_share: vec![],
             ids: vec![],
         };
         let mut curves: Vec<&[f64]> = Vec::new();
@@ -275,6 +284,11 @@ impl MethodSummary {
             s.early.push(head_mean(&m.eval, EARLY));
             s.learning.push(mean(m.returns.iter().copied()));
             s.steps.push(m.steps as f64);
+            let episodes = m.returns.len().max(1) as f64;
+            s.goal_share.push(f64::from(m.goals) / episodes);
+            s.steps_per_episode.push(m.steps as f64 / episodes);
+            s.guided_share
+                .push(m.guided_steps as f64 / (m.steps.max(1) as f64));
         }
         let len = curves.iter().map(|c| c.len()).min().unwrap_or(0);
         for k in 0..len {

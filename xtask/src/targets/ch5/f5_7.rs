@@ -172,6 +172,36 @@ impl Experiment for PerTask {
                 .into(),
             ]);
         }
+        let limit = setup::world(self.0).config().max_steps;
+        let mut reach = MdTable::new(
+            format!(
+                "Why the advised runs at high eps are slow: the share of learning episodes that reached the goal, the \
+                 interactions per learning episode (an episode is cut after {limit} steps) and the share of the \
+                 SOM-advised run's actions that the advising node chose, means over the runs. Measured, not part of the \
+                 thesis's figure."
+            ),
+            &[
+                "eps",
+                "task",
+                "eps-greedy: goal reached",
+                "SOM: goal reached",
+                "eps-greedy: steps / episode",
+                "SOM: steps / episode",
+                "SOM: actions advised",
+            ],
+        );
+        for r in &rows {
+            let pct = |v: &[f64]| format!("{:.1} %", 100.0 * compare::mean_or_nan(v));
+            reach.push(vec![
+                r.epsilon.to_string(),
+                r.task.to_string(),
+                pct(&r.eg.goal_share),
+                pct(&r.som.goal_share),
+                sig(compare::mean_or_nan(&r.eg.steps_per_episode), 3),
+                sig(compare::mean_or_nan(&r.som.steps_per_episode), 3),
+                pct(&r.som.guided_share),
+            ]);
+        }
         let claims = claims(&rows);
         let figures = vec![figure(self.id(), &rows, &epsilons(mode), dir)?];
         let files = series(self.id(), &rows, dir)?;
@@ -190,7 +220,7 @@ impl Experiment for PerTask {
                 epsilons(mode)
             ),
             comparison,
-            tables: vec![],
+            tables: vec![reach],
             claims,
             figures,
             files,
