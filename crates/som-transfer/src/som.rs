@@ -785,7 +785,8 @@ impl Som {
     /// The split applies to Euclidean maps with [`GrowthKind::Off`] and
     /// [`TieBreak::First`] (MiniSom's setting); any other map, or
     /// `threads == 1`, trains on the calling thread exactly as
-    /// [`Som::train`]. The threads wait for each other once per step
+    /// [`Som::train`]. At most one thread per node and 64 threads in all
+    /// are started (the result is the same for any count). The threads wait for each other once per step
     /// (spinning, then yielding), so they pay off only when each has a core
     /// of its own: docs/performance.md has the measurements.
     ///

@@ -28,8 +28,13 @@
 //! step's parity: a part cannot post step `s + 2` before every other part
 //! has posted `s + 1`, which each does only after reading step `s`). A
 //! reader spins briefly, then yields; it gives up with
-//! [`SomError::Thread`] if the poster's thread has ended without posting
-//! (a panic, or an error) or if no post arrives within [`STALL`].
+//! [`SomError::Thread`] at once if the poster's thread has ended without
+//! posting (a panic, or an error), and after [`STALL`] of waiting without
+//! a post. The stall clock counts the gaps between the reader's own
+//! checks, each capped at [`PAUSE`], so a process stopped and resumed
+//! (SIGSTOP, a suspended laptop) does not count the pause as a stall. A
+//! thread that never returns at all (a bug) is not freed by this: the
+//! run still waits for it when it joins the threads.
 
 use crate::error::{Result, SomError};
 use crate::euclidean::{InputRanges, NodeCaches};
@@ -44,6 +49,14 @@ use std::time::{Duration, Instant};
 /// to milliseconds); this bounds the wait if a thread stalls.
 pub(crate) const STALL: Duration = Duration::from_secs(60);
 
+/// The longest gap between two checks of a waiting reader that counts
+/// towards [`STALL`]: a longer gap means the process was not running.
+const PAUSE: Duration = Duration::from_millis(100);
+
+/// The most threads a split run starts (more are not used: the result is
+/// the same for any count).
+pub(crate) const MAX_THREADS: usize = 64;
+
 /// Spins before a waiting thread starts yielding its core.
 const SPINS: u32 = 2000;
 
@@ -56,10 +69,18 @@ struct Slot {
     score: AtomicU64,
 }
 
+/// One part's two slots, on their own cache lines (no false sharing
+/// between the parts' spinning readers and posting writers).
+#[derive(Default)]
+#[repr(align(128))]
+struct Slots([Slot; 2]);
+
 /// The posts of every part, and whether each part's thread still runs.
 struct Board {
-    slots: Vec<[Slot; 2]>,
+    slots: Vec<Slots>,
     alive: Vec<AtomicBool>,
+    /// [`STALL`] (shorter in tests).
+    stall: Duration,
 }
 
 /// Marks a part's thread as ended when dropped (also when it unwinds).
@@ -76,11 +97,12 @@ impl Board {
         Board {
             slots: (0..parts).map(|_| Default::default()).collect(),
             alive: (0..parts).map(|_| AtomicBool::new(true)).collect(),
+            stall: STALL,
         }
     }
 
     fn post(&self, part: usize, step: usize, (node, score): (usize, f64)) {
-        let slot = &self.slots[part][step % 2];
+        let slot = &self.slots[part].0[step % 2];
         slot.node.store(node, Ordering::Relaxed);
         slot.score.store(score.to_bits(), Ordering::Relaxed);
         // Release: the two stores above are visible to whoever sees seq.
@@ -88,7 +110,7 @@ impl Board {
     }
 
     fn read(&self, part: usize, step: usize) -> Result<(usize, f64)> {
-        let slot = &self.slots[part][step % 2];
+        let slot = &self.slots[part].0[step % 2];
         let want = step as u64 + 1;
         let take = || {
             (slot.seq.load(Ordering::Acquire) == want).then(|| {
@@ -99,7 +121,8 @@ impl Board {
             })
         };
         let mut spins = 0u32;
-        let mut since: Option<Instant> = None;
+        // Time waited (gaps capped at PAUSE) and the last check's time.
+        let (mut waited, mut last) = (Duration::ZERO, None::<Instant>);
         loop {
             if let Some(post) = take() {
                 return Ok(post);
@@ -114,10 +137,15 @@ impl Board {
                 spins += 1;
                 std::hint::spin_loop();
             } else {
-                let start = *since.get_or_insert_with(Instant::now);
-                if start.elapsed() > STALL {
+                let now = Instant::now();
+                if let Some(then) = last {
+                    waited += now.duration_since(then).min(PAUSE);
+                }
+                last = Some(now);
+                if waited > self.stall {
                     return Err(SomError::Thread(format!(
-                        "no post from part {part} for step {step} within {STALL:?}"
+                        "no post from part {part} for step {step} within {:?}",
+                        self.stall
                     )));
                 }
                 std::thread::yield_now();
@@ -244,7 +272,7 @@ impl Som {
         let (iterations, per_iteration) = self.schedule_of(&plan, inputs.len());
         let geometry = MapGeometry::of(self);
         let n = self.len();
-        let parts = threads.min(n);
+        let parts = threads.min(n).min(MAX_THREADS);
         let board = Board::new(parts);
         self.errors_mut().iter_mut().for_each(|e| *e = 0.0);
         self.refresh_norms();
@@ -291,22 +319,51 @@ impl Som {
             return Err(SomError::TooFewNodes("a split run"));
         };
         let outcome = std::thread::scope(|scope| {
-            let handles: Vec<_> = split
-                .map(|part| {
-                    let (shared, mut rng) = (&shared, rng.clone());
-                    scope.spawn(move || shared.run(part, &mut rng))
-                })
-                .collect();
-            let mut outcome = shared.run(own, rng);
-            for h in handles {
-                let joined = h
-                    .join()
-                    .unwrap_or_else(|_| Err(SomError::Thread("a training thread panicked".into())));
-                // The first error in part order is the one reported (a
-                // part that stops makes the others stop too).
-                outcome = outcome.and(joined);
+            let mut handles = Vec::with_capacity(parts - 1);
+            for part in split {
+                let index = part.index;
+                let (shared, mut rng) = (&shared, rng.clone());
+                let spawned = std::thread::Builder::new()
+                    .name(format!("som-split-{index}"))
+                    .spawn_scoped(scope, move || shared.run(part, &mut rng));
+                match spawned {
+                    Ok(h) => handles.push(h),
+                    Err(e) => {
+                        // The started threads wait for this part and the
+                        // ones not started: mark them ended, so that the
+                        // started ones stop at once.
+                        board.alive[0].store(false, std::sync::atomic::Ordering::Release);
+                        for alive in &board.alive[index..] {
+                            alive.store(false, std::sync::atomic::Ordering::Release);
+                        }
+                        for h in handles {
+                            let _ = h.join();
+                        }
+                        return Err(SomError::Thread(format!(
+                            "could not start thread {index}: {e}"
+                        )));
+                    }
+                }
             }
-            outcome
+            let own_outcome = shared.run(own, rng);
+            // Report a panic first (the other parts' errors follow from
+            // it), then the first error in part order.
+            let mut panicked = None;
+            let mut outcome = own_outcome;
+            for (k, h) in handles.into_iter().enumerate() {
+                match h.join() {
+                    Ok(joined) => outcome = outcome.and(joined),
+                    Err(_) => {
+                        panicked.get_or_insert(k + 1);
+                    }
+                }
+            }
+            match panicked {
+                Some(part) => Err(SomError::Thread(format!(
+                    "the thread of part {part} panicked"
+                ))),
+                None => outcome,
+            }
         });
         self.refresh_norms();
         outcome?;
@@ -351,6 +408,18 @@ mod tests {
         drop(Alive(&b.alive[1]));
         assert_eq!(b.read(1, 4).unwrap(), (2, 1.0));
         assert!(b.read(1, 5).is_err());
+    }
+
+    /// A post that never comes, from a thread that still runs, ends the
+    /// wait after the stall time.
+    #[test]
+    fn a_missing_post_times_out() {
+        let mut b = Board::new(2);
+        b.stall = Duration::from_millis(40);
+        let start = Instant::now();
+        let e = b.read(1, 0).unwrap_err();
+        assert!(e.to_string().contains("within"), "{e}");
+        assert!(start.elapsed() >= Duration::from_millis(40));
     }
 
     /// A reader waiting on another thread's post gets it (the waiting

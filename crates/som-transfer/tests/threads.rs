@@ -60,9 +60,9 @@ fn minisom_map(rows: usize, cols: usize, dim: usize, schedule: Schedule, cutoff:
 
 #[test]
 fn split_runs_equal_the_serial_run_bit_for_bit() {
-    // 9 x 7 = 63 nodes: four chunks of 16 (the last short) dealt to 2, 3
-    // or 4 threads, more threads than chunks; a dimension that is not a
-    // multiple of the 8 accumulator lanes.
+    // 9 x 7 = 63 nodes: contiguous parts of unequal size for 2, 4 and 5
+    // threads, and more threads than the 64-thread cap; a dimension that
+    // is not a multiple of the 8 accumulator lanes.
     for (schedule, cutoff) in [
         (Schedule::Passes, 0.0),
         (Schedule::Samples, 0.0),
@@ -117,8 +117,9 @@ fn ties_go_to_the_lowest_node_across_parts() {
 
 #[test]
 fn maps_the_split_does_not_apply_to_train_as_before() {
-    // Cosine (the knowledge base's distance) and a growing map.
+    let inputs = data(4, 8, 6);
     let mut rng = Seed::root(5).rng();
+    // Cosine (the knowledge base's distance), with square growth.
     let cosine = Som::random(
         3,
         3,
@@ -127,10 +128,20 @@ fn maps_the_split_does_not_apply_to_train_as_before() {
         &mut rng,
     )
     .unwrap();
-    let inputs = data(4, 8, 6);
-    let ((a, ra), (b, rb)) = both(&cosine, &inputs, 2, None);
-    assert!(bits(&a) == bits(&b));
-    assert_eq!(ra, rb);
+    // Euclidean with the random tie-break (draws from the generator).
+    let mut p = SomParams::minisom(1.0, 0.5, 30).unwrap();
+    p.tie_break = som_transfer::TieBreak::Random;
+    let random_ties = Som::from_weights(4, 5, 6, vec![0.5; 4 * 5 * 6], p).unwrap();
+    // Euclidean with square growth.
+    let mut p = SomParams::minisom(1.0, 0.5, 30).unwrap();
+    p.growth = som_transfer::GrowthKind::author_square();
+    let growing = Som::random(2, 2, 6, p, &mut rng).unwrap();
+    for base in [cosine, random_ties, growing] {
+        let ((a, ra), (b, rb)) = both(&base, &inputs, 2, None);
+        assert!(bits(&a) == bits(&b));
+        assert_eq!(ra, rb);
+        assert!(bits(&a) != bits(&base));
+    }
 }
 
 #[test]
