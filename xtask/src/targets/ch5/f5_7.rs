@@ -191,14 +191,28 @@ impl Experiment for PerTask {
             ],
         );
         for r in &rows {
-            let pct = |v: &[f64]| format!("{:.1} %", 100.0 * compare::mean_or_nan(v));
+            // A method without runs (every run diverged) has no figures.
+            let pct = |v: &[f64]| {
+                if v.is_empty() {
+                    "diverged".to_string()
+                } else {
+                    format!("{:.1} %", 100.0 * compare::mean_or_nan(v))
+                }
+            };
+            let per_episode = |v: &[f64]| {
+                if v.is_empty() {
+                    "diverged".to_string()
+                } else {
+                    sig(compare::mean_or_nan(v), 3)
+                }
+            };
             reach.push(vec![
                 r.epsilon.to_string(),
                 r.task.to_string(),
                 pct(&r.eg.goal_share),
                 pct(&r.som.goal_share),
-                sig(compare::mean_or_nan(&r.eg.steps_per_episode), 3),
-                sig(compare::mean_or_nan(&r.som.steps_per_episode), 3),
+                per_episode(&r.eg.steps_per_episode),
+                per_episode(&r.som.steps_per_episode),
                 pct(&r.som.guided_share),
             ]);
         }
@@ -238,9 +252,20 @@ struct Row {
 }
 
 impl Row {
-    /// "higher", "comparable" or "lower" for SOM against eps-greedy.
+    /// Whether both methods have runs to compare (a method whose every
+    /// run diverged has no G_e).
+    fn compared(&self) -> bool {
+        self.eg.runs > 0 && self.som.runs > 0
+    }
+
+    /// "higher", "comparable" or "lower" for SOM against eps-greedy, or
+    /// which method has no run to compare.
     fn verdict(&self) -> &'static str {
-        if compare::comparable(&self.som, &self.eg) {
+        if self.eg.runs == 0 {
+            "not compared: every eps-greedy run diverged"
+        } else if self.som.runs == 0 {
+            "not compared: every SOM run diverged"
+        } else if compare::comparable(&self.som, &self.eg) {
             "comparable"
         } else if self.som.mean_g_e() > self.eg.mean_g_e() {
             "SOM higher"
@@ -268,6 +293,26 @@ fn claims(rows: &[Row]) -> Vec<Claim> {
             .collect::<Vec<_>>()
             .join("; ")
     };
+    // Points where a method diverged in every run have no G_e to compare:
+    // they are left out of the count and named in the evidence.
+    let left_out = |tasks: &[usize]| -> String {
+        let out: Vec<String> = rows
+            .iter()
+            .filter(|r| tasks.contains(&r.task) && !r.compared())
+            .map(|r| format!("task {} eps {}", r.task, r.epsilon))
+            .collect();
+        if out.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; not compared (a method diverged in every run): {}",
+                out.join(", ")
+            )
+        }
+    };
+    let pick = |tasks: &[usize]| -> Vec<&Row> {
+        pick(tasks).into_iter().filter(|r| r.compared()).collect()
+    };
     let related = pick(&RELATED);
     let unrelated = pick(&UNRELATED);
     let first = pick(&[1]);
@@ -290,21 +335,36 @@ fn claims(rows: &[Row]) -> Vec<Claim> {
     vec![
         Claim::new(
             "SOM-based exploration consistently results in higher average returns for related tasks 4 and 5",
-            "SOM's G_e exceeds eps-greedy's for tasks 4 and 5 at every eps",
+            "SOM's G_e exceeds eps-greedy's for tasks 4 and 5 at every eps where both have runs",
             higher == related.len() && !related.is_empty(),
-            format!("{higher} of {}: {}", related.len(), list(&related)),
+            format!(
+                "{higher} of {}: {}{}",
+                related.len(),
+                list(&related),
+                left_out(&RELATED)
+            ),
         ),
         Claim::new(
             "its performance on the unrelated tasks 2 and 3 is generally comparable to that of epsilon-greedy",
-            "for tasks 2 and 3, the paired difference is within 2 SE or 5 % at every eps",
+            "for tasks 2 and 3, the paired difference is within 2 SE or 5 % at every eps where both have runs",
             comparable == unrelated.len() && !unrelated.is_empty(),
-            format!("{comparable} of {}: {}", unrelated.len(), list(&unrelated)),
+            format!(
+                "{comparable} of {}: {}{}",
+                unrelated.len(),
+                list(&unrelated),
+                left_out(&UNRELATED)
+            ),
         ),
         Claim::new(
             "the transfer advantage is not observed for task 1, the first task learned",
-            "for task 1, SOM is not better than eps-greedy by more than 2 SE at any eps",
+            "for task 1, SOM is not better than eps-greedy by more than 2 SE at any eps where both have runs",
             no_gain == first.len() && !first.is_empty(),
-            format!("{no_gain} of {}: {}", first.len(), list(&first)),
+            format!(
+                "{no_gain} of {}: {}{}",
+                first.len(),
+                list(&first),
+                left_out(&[1])
+            ),
         ),
     ]
 }
