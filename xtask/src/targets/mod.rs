@@ -40,6 +40,7 @@ pub fn registry() -> Vec<Box<dyn Target>> {
         Box::new(ch5::f5_6::AdviceTrace(crate::reproduce::Reading::Author)),
         Box::new(ch5::f5_7::PerTask(crate::reproduce::Reading::Thesis)),
         Box::new(ch5::f5_7::PerTask(crate::reproduce::Reading::Author)),
+        Box::new(ch5::f5_7_ablation::DivergenceAblation),
         Box::new(ch5::f5_8::PolicyReuseComparison(
             crate::reproduce::Reading::Thesis,
         )),
