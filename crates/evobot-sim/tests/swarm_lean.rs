@@ -9,7 +9,6 @@ mod common;
 use common::{assert_no_overlap, command, crowd};
 use evobot_sim::evobot::arena::Arena;
 use evobot_sim::evobot::kinematics::Pose;
-use evobot_sim::geometry::Vec2;
 use evobot_sim::swarm::{
     Fidelity, IrSampling, LeanParams, Swarm, SwarmError, SwarmParams, SwarmReading,
 };
@@ -66,28 +65,7 @@ proptest! {
     fn prop_lean_odometry_bounds_hold(seed in 0u64..1_000_000, n in 1usize..30) {
         let mut params = lean(SwarmParams::default());
         params.robot.obstacle_stop.enabled = false;
-        let mut s = crowd(params, n, 1200.0, seed);
-        prop_assume!(!s.is_empty());
-        let mut rng = Seed::root(seed).child("commands").rng();
-        for k in 0..30 {
-            command(&mut s, &mut rng, k);
-            let before: Vec<(Pose, [f64; 2])> = (0..s.len())
-                .map(|i| (s.pose(i).unwrap(), s.wheel_travel_mm(i).unwrap()))
-                .collect();
-            s.step(0.05).unwrap();
-            for (i, (p0, w0)) in before.iter().enumerate() {
-                let p1 = s.pose(i).unwrap();
-                let w1 = s.wheel_travel_mm(i).unwrap();
-                let mean = ((w1[0] - w0[0]) + (w1[1] - w0[1])) / 2.0;
-                let chord = Vec2::new(p0.x, p0.y).distance(Vec2::new(p1.x, p1.y));
-                prop_assert!(chord <= mean.abs() + 1e-9, "robot {}: chord {} travel {}", i, chord, mean);
-                let turn = ((w1[1] - w0[1]) - (w1[0] - w0[0])) / s.params().robot.wheelbase_mm;
-                prop_assert!((p1.theta - p0.theta - turn).abs() < 1e-9);
-                let e = s.encoder_counts(i).unwrap();
-                prop_assert_eq!(e[0], (w1[0] * 10.6).floor() as i32);
-                prop_assert_eq!(e[1], (w1[1] * 10.6).floor() as i32);
-            }
-        }
+        common::check_odometry(params, n, seed)?;
     }
 }
 
@@ -98,16 +76,7 @@ fn trace(threads: usize, seed: u64, n: usize, steps: usize) -> (Vec<[u64; 3]>, S
 
 #[test]
 fn lean_one_and_two_threads_give_the_same_swarm_bit_for_bit() {
-    // 1000 robots: more than the 256 stepped on the calling thread, so
-    // every parallel phase is split.
-    let (a, pa) = trace(1, 5, 1000, 30);
-    let (b, pb) = trace(2, 5, 1000, 30);
-    assert_eq!(a.len(), 30 * 1000);
-    assert!(a == b, "poses differ between 1 and 2 threads");
-    assert!(pa.contains("SwarmReading"));
-    assert!(pa == pb, "packets or IR differ between 1 and 2 threads");
-    let (c, _) = trace(2, 6, 1000, 3);
-    assert!(c[..3000] != a[..3000]);
+    common::assert_thread_count_invariance(lean(SwarmParams::default()));
 }
 
 proptest! {

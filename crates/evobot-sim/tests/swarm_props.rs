@@ -7,7 +7,6 @@ mod common;
 
 use common::{assert_no_overlap, command, crowd};
 use evobot_sim::evobot::arena::Obstacle;
-use evobot_sim::evobot::kinematics::Pose;
 use evobot_sim::geometry::{Circle, Vec2};
 use evobot_sim::swarm::{IrSampling, SwarmParams};
 use proptest::prelude::*;
@@ -49,30 +48,7 @@ proptest! {
     fn prop_odometry_bounds_hold(seed in 0u64..1_000_000, n in 1usize..30) {
         let mut params = SwarmParams::noiseless();
         params.robot.obstacle_stop.enabled = false;
-        let mut s = crowd(params, n, 1200.0, seed);
-        prop_assume!(!s.is_empty());
-        let mut rng = Seed::root(seed).child("commands").rng();
-        for k in 0..30 {
-            command(&mut s, &mut rng, k);
-            let before: Vec<(Pose, [f64; 2])> = (0..s.len())
-                .map(|i| (s.pose(i).unwrap(), s.wheel_travel_mm(i).unwrap()))
-                .collect();
-            s.step(0.05).unwrap();
-            for (i, (p0, w0)) in before.iter().enumerate() {
-                let p1 = s.pose(i).unwrap();
-                let w1 = s.wheel_travel_mm(i).unwrap();
-                let mean = ((w1[0] - w0[0]) + (w1[1] - w0[1])) / 2.0;
-                let chord = Vec2::new(p0.x, p0.y).distance(Vec2::new(p1.x, p1.y));
-                prop_assert!(chord <= mean.abs() + 1e-9, "robot {}: chord {} travel {}", i, chord, mean);
-                // The rotation is the treads' difference over the wheelbase
-                // (eq. A.1), blocked or not: the body is a disc.
-                let turn = ((w1[1] - w0[1]) - (w1[0] - w0[0])) / s.params().robot.wheelbase_mm;
-                prop_assert!((p1.theta - p0.theta - turn).abs() < 1e-9);
-                let e = s.encoder_counts(i).unwrap();
-                prop_assert_eq!(e[0], (w1[0] * 10.6).floor() as i32);
-                prop_assert_eq!(e[1], (w1[1] * 10.6).floor() as i32);
-            }
-        }
+        common::check_odometry(params, n, seed)?;
     }
 
     /// The battery only drains, at least the idle draw and at most the
@@ -162,18 +138,7 @@ fn trace(threads: usize, seed: u64, n: usize, steps: usize) -> (Vec<[u64; 3]>, S
 
 #[test]
 fn one_and_two_threads_give_the_same_swarm_bit_for_bit() {
-    // 1000 robots: enough for rayon to split every parallel phase.
-    let (a, pa) = trace(1, 5, 1000, 30);
-    let (b, pb) = trace(2, 5, 1000, 30);
-    assert_eq!(a.len(), 30 * 1000);
-    assert!(a == b, "poses differ between 1 and 2 threads");
-    // Bitwise: the packets' and IR readings' debug form prints every
-    // f64 exactly (NaN would compare unequal with ==).
-    assert!(pa.contains("SwarmReading"));
-    assert!(pa == pb, "packets or IR differ between 1 and 2 threads");
-    // And another seed gives another swarm.
-    let (c, _) = trace(2, 6, 1000, 3);
-    assert!(c[..3000] != a[..3000]);
+    common::assert_thread_count_invariance(SwarmParams::default());
 }
 
 proptest! {

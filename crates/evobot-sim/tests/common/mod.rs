@@ -5,6 +5,7 @@
 #![allow(dead_code)]
 
 use evobot_sim::evobot::arena::{Arena, Obstacle};
+use evobot_sim::evobot::kinematics::Pose;
 use evobot_sim::geometry::{Circle, Rect, Vec2};
 use evobot_sim::swarm::scenario::{self, IrReflex};
 use evobot_sim::swarm::{IrSampling, Swarm, SwarmParams};
@@ -71,6 +72,61 @@ pub fn assert_no_overlap(s: &Swarm) -> Result<(), TestCaseError> {
         }
     }
     Ok(())
+}
+
+/// The odometry bounds of a noise-free step (`params` should have no slip
+/// noise and the obstacle stop off), 30 steps of a crowd of `n` in a 1.2 m
+/// arena: the body never moves further than its treads drove (a step's
+/// chord is at most the mean tread travel), the heading turns by the
+/// treads' difference over the wheelbase (eq. A.1, blocked or not: the
+/// body is a disc), and the encoders are the floor of 10.6 counts per mm
+/// of travel.
+pub fn check_odometry(params: SwarmParams, n: usize, seed: u64) -> Result<(), TestCaseError> {
+    let mut s = crowd(params, n, 1200.0, seed);
+    prop_assume!(!s.is_empty());
+    let mut rng = Seed::root(seed).child("commands").rng();
+    for k in 0..30 {
+        command(&mut s, &mut rng, k);
+        let before: Vec<(Pose, [f64; 2])> = (0..s.len())
+            .map(|i| (s.pose(i).unwrap(), s.wheel_travel_mm(i).unwrap()))
+            .collect();
+        s.step(0.05).unwrap();
+        for (i, (p0, w0)) in before.iter().enumerate() {
+            let p1 = s.pose(i).unwrap();
+            let w1 = s.wheel_travel_mm(i).unwrap();
+            let mean = ((w1[0] - w0[0]) + (w1[1] - w0[1])) / 2.0;
+            let chord = Vec2::new(p0.x, p0.y).distance(Vec2::new(p1.x, p1.y));
+            prop_assert!(
+                chord <= mean.abs() + 1e-9,
+                "robot {}: chord {} travel {}",
+                i,
+                chord,
+                mean
+            );
+            let turn = ((w1[1] - w0[1]) - (w1[0] - w0[0])) / s.params().robot.wheelbase_mm;
+            prop_assert!((p1.theta - p0.theta - turn).abs() < 1e-9);
+            let e = s.encoder_counts(i).unwrap();
+            prop_assert_eq!(e[0], (w1[0] * 10.6).floor() as i32);
+            prop_assert_eq!(e[1], (w1[1] * 10.6).floor() as i32);
+        }
+    }
+    Ok(())
+}
+
+/// 1000 robots (more than the 256 stepped on the calling thread, so every
+/// parallel phase is split) for 30 steps on 1 and on 2 threads: the same
+/// poses, packets and IR readings bit for bit (the debug form prints every
+/// f64 exactly; NaN would compare unequal with ==), and another seed gives
+/// another swarm.
+pub fn assert_thread_count_invariance(params: SwarmParams) {
+    let (a, pa) = trace(params, 1, 5, 1000, 30);
+    let (b, pb) = trace(params, 2, 5, 1000, 30);
+    assert_eq!(a.len(), 30 * 1000);
+    assert!(a == b, "poses differ between 1 and 2 threads");
+    assert!(pa.contains("SwarmReading"));
+    assert!(pa == pb, "packets or IR differ between 1 and 2 threads");
+    let (c, _) = trace(params, 2, 6, 1000, 3);
+    assert!(c[..3000] != a[..3000]);
 }
 
 /// Runs a crowd of `n` robots in a 6 m arena (IR every step) for `steps`

@@ -265,6 +265,7 @@ impl Experiment for DivergenceAblation {
                 },
             ),
         ];
+        let as_built_config = Variant::AsBuilt.config(mode);
         Ok(ReportSection {
             id: self.id().into(),
             title: self.title().into(),
@@ -273,8 +274,7 @@ impl Experiment for DivergenceAblation {
                  {EPSILON}, as built: {:?}, TraceUpdate::{:?}; then the same with one change at a time (a row each). \
                  In F5.7's full run every eps-greedy run at eps 0.7 diverged, on every task; the SOM-advised runs at the \
                  same eps did not.",
-                Variant::AsBuilt.config(mode).learner,
-                Variant::AsBuilt.config(mode).trace_update,
+                as_built_config.learner, as_built_config.trace_update,
             ),
             runs: format!(
                 "{} runs x {} episodes per variant, {} variants",
